@@ -1,0 +1,181 @@
+"""Rotor aerodynamics (quasi-steady Cp/Ct surfaces) and a ROSCO-like controller.
+
+Aerodynamics: thrust T = 1/2 rho pi R^2 Ct(lambda, beta) U_rel^2 and aerodynamic torque
+Q = 1/2 rho pi R^3 Cq(lambda, beta) U_rel^2 with lambda = Omega R / U_rel, from the ROSCO
+toolbox's IEA-15-240-RWT performance surfaces (36 pitch x 26 TSR, bilinear interpolation,
+clamped at the table edges). U_rel is the hub-height wind minus the rotor apex velocity along
+the shaft, so platform and tower motion feed back on thrust (aerodynamic damping). Quasi-steady:
+no dynamic inflow, no rotor-averaging of turbulence, no tower shadow.
+
+Controller: the structure of ROSCO 2.10 as configured by [DISCON] for this turbine —
+second-order low-pass filtered generator speed; below rated, tip-speed-ratio tracking with a PI
+torque loop on the filtered reference speed (VS_ControlMode 2); above rated, constant torque and
+a gain-scheduled PI collective-pitch loop (PC_GS tables) with peak shaving (minimum pitch vs
+estimated wind, PS_BldPitchMin), floating feedback of the nacelle pitch rate (Fl_Mode 2), rate
+limits and the second-order pitch-actuator model (PA_Mode 2). Simplifications: the wind-speed
+estimator (ROSCO's EKF) is replaced by the first-order low-pass filtered true hub wind; no
+set-point smoother; no notch filters. The floating-feedback gain is applied with the sign that
+damps platform pitch (pitch to feather when the nacelle moves downwind).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from workbench.data.simulate.params import ControllerParams, SimulatorParams, tables
+
+
+class RotorAero:
+    """Quasi-steady rotor loads from the Cp/Ct/Cq surfaces (see module docstring)."""
+
+    def __init__(self, p: SimulatorParams) -> None:
+        t = tables()
+        self.tsr0 = float(t["tsr"].values[0])
+        self.dtsr = float(t["tsr"].values[1] - t["tsr"].values[0])
+        self.ntsr = t.sizes["tsr"]
+        self.pit0 = float(np.deg2rad(t["pitch"].values[0]))
+        self.dpit = float(np.deg2rad(t["pitch"].values[1] - t["pitch"].values[0]))
+        self.npit = t.sizes["pitch"]
+        self.ct = t["Ct"].values.tolist()
+        self.cq = t["Cq"].values.tolist()
+        self.radius = p.rna.rotor_radius
+        self.k_thrust = 0.5 * p.env.rho_air * math.pi * self.radius**2
+        self.k_torque = self.k_thrust * self.radius
+
+    def loads(self, u_rel: float, omega: float, pitch: float) -> tuple[float, float]:
+        """Thrust (N) and aerodynamic torque (N m) at relative wind, rotor speed (rad/s), pitch (rad)."""
+        u = u_rel if u_rel > 0.5 else 0.5
+        lam = omega * self.radius / u
+        x = (lam - self.tsr0) / self.dtsr
+        y = (pitch - self.pit0) / self.dpit
+        x = 0.0 if x < 0.0 else (self.ntsr - 1.000001 if x > self.ntsr - 1.000001 else x)
+        y = 0.0 if y < 0.0 else (self.npit - 1.000001 if y > self.npit - 1.000001 else y)
+        i, j = int(x), int(y)
+        fx, fy = x - i, y - j
+        ct, cq = self.ct, self.cq
+        c_t = ((1 - fx) * ((1 - fy) * ct[i][j] + fy * ct[i][j + 1])
+               + fx * ((1 - fy) * ct[i + 1][j] + fy * ct[i + 1][j + 1]))
+        c_q = ((1 - fx) * ((1 - fy) * cq[i][j] + fy * cq[i][j + 1])
+               + fx * ((1 - fy) * cq[i + 1][j] + fy * cq[i + 1][j + 1]))
+        q2 = u * u
+        return self.k_thrust * c_t * q2, self.k_torque * c_q * q2
+
+
+class _LPF1:
+    """First-order low-pass filter, Tustin discretisation (ROSCO ``LPFilter``)."""
+
+    def __init__(self, corner: float, dt: float, x0: float) -> None:
+        self.a1 = 2 + corner * dt
+        self.a0 = corner * dt - 2
+        self.b = corner * dt
+        self.x1 = x0
+        self.y1 = x0
+
+    def __call__(self, x: float) -> float:
+        y = (self.b * x + self.b * self.x1 - self.a0 * self.y1) / self.a1
+        self.x1, self.y1 = x, y
+        return y
+
+
+class _LPF2:
+    """Second-order low-pass filter, Tustin discretisation (ROSCO ``SecLPFilter``)."""
+
+    def __init__(self, corner: float, damping: float, dt: float, x0: float) -> None:
+        w2 = (dt * corner) ** 2
+        self.a2 = w2 + 4 + 4 * damping * corner * dt
+        self.a1 = 2 * w2 - 8
+        self.a0 = w2 + 4 - 4 * damping * corner * dt
+        self.b2, self.b1, self.b0 = w2, 2 * w2, w2
+        self.x1 = self.x2 = self.y1 = self.y2 = x0
+
+    def __call__(self, x: float) -> float:
+        y = (self.b2 * x + self.b1 * self.x1 + self.b0 * self.x2
+             - self.a1 * self.y1 - self.a0 * self.y2) / self.a2
+        self.x2, self.x1 = self.x1, x
+        self.y2, self.y1 = self.y1, y
+        return y
+
+
+class _HPF1:
+    """First-order high-pass filter s / (s + w), Tustin discretisation (ROSCO ``HPFilter``)."""
+
+    def __init__(self, corner: float, dt: float, x0: float) -> None:
+        k = 2.0 / dt
+        self.c = k / (k + corner)
+        self.d = (corner - k) / (k + corner)
+        self.x1 = x0
+        self.y1 = 0.0
+
+    def __call__(self, x: float) -> float:
+        y = self.c * (x - self.x1) - self.d * self.y1
+        self.x1, self.y1 = x, y
+        return y
+
+
+class Controller:
+    """ROSCO-like torque and collective-pitch controller (module docstring), stepped at dt.
+
+    Parameters
+    ----------
+    p : SimulatorParams
+        Parameters (controller constants, rotor radius, tables).
+    dt : float
+        Controller time step, s (the simulation step, as DISCON is called every step).
+    omega0, wind0, pitch0, torque0 : float
+        Initial rotor speed (rad/s), hub wind (m/s), pitch (rad) and generator torque (N m).
+    """
+
+    def __init__(self, p: SimulatorParams, dt: float, omega0: float, wind0: float,
+                 pitch0: float, torque0: float) -> None:
+        c: ControllerParams = p.controller
+        t = tables()
+        self.c = c
+        self.dt = dt
+        self.radius = p.rna.rotor_radius
+        self.gs_angles = t["pc_gs_angles"].values
+        self.gs_kp = t["pc_gs_kp"].values
+        self.gs_ki = t["pc_gs_ki"].values
+        self.ps_ws = t["ps_wind_speeds"].values
+        self.ps_min = t["ps_min_pitch"].values
+        self.speed_f = _LPF2(c.lpf_corner, c.lpf_damping, dt, omega0)
+        self.wind_f = _LPF1(c.we_corner, dt, wind0)
+        ref0 = min(max(c.tsr_opt * wind0 / self.radius, c.vs_min_speed), c.vs_rated_speed)
+        self.ref_f = _LPF1(c.vs_ref_corner, dt, ref0)
+        self.fl_lpf = _LPF2(c.fl_lpf_corner, 1.0, dt, 0.0)
+        self.fl_hpf = _HPF1(c.fl_hpf_corner, dt, 0.0)
+        self.act = _LPF2(c.pa_corner, c.pa_damping, dt, pitch0)
+        self.i_vs = torque0
+        self.i_pc = pitch0
+        self.torque = torque0
+        self.pitch_cmd = pitch0
+        self.pitch = pitch0
+
+    def step(self, omega: float, wind: float, nacelle_pitch_rate: float) -> tuple[float, float]:
+        """Advance one step; returns (generator torque N m, actual blade pitch rad)."""
+        c, dt = self.c, self.dt
+        om = self.speed_f(omega)
+        u_est = self.wind_f(wind)
+        # --- torque: TSR tracking below rated, constant rated torque above
+        ref = self.ref_f(min(max(c.tsr_opt * u_est / self.radius, c.vs_min_speed), c.vs_rated_speed))
+        err = ref - om
+        self.i_vs = min(max(self.i_vs + c.vs_ki * err * dt, 0.0), c.vs_rated_torque)
+        tq = min(max(c.vs_kp * err + self.i_vs, 0.0), c.vs_rated_torque)
+        dmax = c.vs_max_rate * dt
+        tq = min(max(tq, self.torque - dmax), self.torque + dmax)
+        self.torque = tq
+        # --- pitch: gain-scheduled PI with peak shaving and floating feedback
+        kp = float(np.interp(self.pitch_cmd, self.gs_angles, self.gs_kp))
+        ki = float(np.interp(self.pitch_cmd, self.gs_angles, self.gs_ki))
+        pmin = max(c.pc_min_pitch, float(np.interp(u_est, self.ps_ws, self.ps_min)))
+        perr = c.vs_rated_speed - om
+        self.i_pc = min(max(self.i_pc + ki * perr * dt, pmin), c.pc_max_pitch)
+        cmd = kp * perr + self.i_pc
+        fl = -c.fl_kp * self.fl_hpf(self.fl_lpf(nacelle_pitch_rate))
+        cmd = min(max(cmd + fl, pmin), c.pc_max_pitch)
+        rmax = c.pc_max_rate * dt
+        cmd = min(max(cmd, self.pitch_cmd - rmax), self.pitch_cmd + rmax)
+        self.pitch_cmd = cmd
+        self.pitch = self.act(cmd)
+        return tq, self.pitch
