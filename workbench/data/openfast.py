@@ -284,7 +284,7 @@ def _normalize_unit(unit: str) -> str:
     s = re.sub(r"[\s·⋅\-*.]", "", s)  # kN·m, kN-m, kN*m, kN.m, kN m -> kNm
     if s.endswith("/s2"):
         s = s[:-1] + "^2"
-    s = {"degrees": "deg", "degree": "deg", "rads": "rad"}.get(s.lower(), s)
+    s = {"degrees": "deg", "degree": "deg"}.get(s.lower(), s)
     return s
 
 
@@ -757,7 +757,8 @@ def read_openfast(
         ``file_sha256``, ``file_dt`` (the file's nominal step) and ``file_dt_raw`` (the mean
         step of its time column), ``resampled`` (0/1) and ``resample_method``, ``generator``,
         ``reader``, ``file_description``, ``t_file_start``, ``t_file_end``, ``angular_rates``,
-        ``channel_sources`` (JSON: target -> file channel), ``dlc`` if given, and
+        ``channel_sources`` (JSON: target -> file channel), ``dlc`` and ``dlc_description``
+        if given, ``wind_note`` if the hub wind is the rotor-relative ``RtVAvgxh``, and
         ``skipped_channels`` (JSON) if an auxiliary channel was unusable. Every variable has
         ``file_channel`` and ``file_units``; every derivative has ``derivative_method``.
 
@@ -795,9 +796,11 @@ def read_openfast(
     differ from the derivatives of PtfmRoll and PtfmYaw by 85 % and 66 % RMS), so by default
     they are converted exactly to z-y'-x'' Euler-angle rates:
     pitch' = -wx sin(yaw) + wy cos(yaw), roll' = (wx cos(yaw) + wy sin(yaw)) / cos(pitch),
-    yaw' = wz + (wx cos(yaw) + wy sin(yaw)) tan(pitch)  (OpenFAST >= 4, whose ElastoDyn has
-    large platform rotations; the converted rates agree with the central differences of the
-    angles to a correlation of 0.9998 or better). Channels missing from the file are
+    yaw' = wz + (wx cos(yaw) + wy sin(yaw)) tan(pitch). This is the convention of the
+    large-rotation ElastoDyn of OpenFAST 4 and later, verified on the shared OpenFAST v5 runs
+    (the converted rates agree with the central differences of the angles to a correlation of
+    0.9998 or better; for older small-rotation files the two choices differ only to second
+    order). Channels missing from the file are
     differentiated: second-order central differences ``numpy.gradient(x, 0.025,
     edge_order=2)`` of the clean 40 Hz signal, after resampling (``TTDspFA_dot`` and
     ``RotSpeed_dot`` always are, OpenFAST has no such outputs). Each derivative records its
