@@ -27,6 +27,8 @@ def pytest_configure(config):  # noqa: ARG001
 def shared_openfast() -> Path:
     """The shared OpenFAST DLC1/DLC2 runs; skips where ../shared is absent (a user's clone)."""
     if not (SHARED_OPENFAST / "DLC1.outb").exists():
-        pytest.skip(f"shared OpenFAST runs not found at {SHARED_OPENFAST} (present in CI, not in "
-                    "a user's clone)")
+        pytest.skip(
+            f"shared OpenFAST runs not found at {SHARED_OPENFAST} (present in CI, not in "
+            "a user's clone)"
+        )
     return SHARED_OPENFAST

@@ -116,8 +116,16 @@ def write_out_text(path: Path, time_s, channels: dict[str, tuple[str, np.ndarray
 
 
 REQUIRED_COLUMNS = [
-    "PtfmSurge_[m]", "PtfmSway_[m]", "PtfmHeave_[m]", "PtfmRoll_[deg]", "PtfmPitch_[deg]",
-    "PtfmYaw_[deg]", "TTDspFA_[m]", "RotSpeed_[rpm]", "Wave1Elev_[m]", "Wind1VelX_[m/s]",
+    "PtfmSurge_[m]",
+    "PtfmSway_[m]",
+    "PtfmHeave_[m]",
+    "PtfmRoll_[deg]",
+    "PtfmPitch_[deg]",
+    "PtfmYaw_[deg]",
+    "TTDspFA_[m]",
+    "RotSpeed_[rpm]",
+    "Wave1Elev_[m]",
+    "Wind1VelX_[m/s]",
 ]
 
 
@@ -256,11 +264,20 @@ def test_test1_oc3_10hz_resampled_with_aliases(test1):
     assert src["Wave1Elev"] == "WaveElev" and src["Wind1VelX"] == "WindVxi"
     assert ds["Wind1VelX"].attrs["file_channel"] == "WindVxi_[m/s]"
     # the spline passes through the file's samples at the coincident times (every 4th)
-    for target, col in [("PtfmSurge", "PtfmSurge_[m]"), ("PtfmPitch", "PtfmPitch_[deg]"),
-                        ("Wave1Elev", "WaveElev_[m]"), ("Wind1VelX", "WindVxi_[m/s]"),
-                        ("RotSpeed", "RotSpeed_[rpm]"), ("GenTq", "GenTq_[kN·m]")]:
-        np.testing.assert_allclose(ds[target].values[::4], raw[col].to_numpy(), rtol=0,
-                                   atol=1e-9 * (1 + np.abs(raw[col].to_numpy()).max()))
+    for target, col in [
+        ("PtfmSurge", "PtfmSurge_[m]"),
+        ("PtfmPitch", "PtfmPitch_[deg]"),
+        ("Wave1Elev", "WaveElev_[m]"),
+        ("Wind1VelX", "WindVxi_[m/s]"),
+        ("RotSpeed", "RotSpeed_[rpm]"),
+        ("GenTq", "GenTq_[kN·m]"),
+    ]:
+        np.testing.assert_allclose(
+            ds[target].values[::4],
+            raw[col].to_numpy(),
+            rtol=0,
+            atol=1e-9 * (1 + np.abs(raw[col].to_numpy()).max()),
+        )
     assert ds["RotSpeed_dot"].attrs["derivative_method"].startswith("central difference")
 
 
@@ -306,8 +323,11 @@ def test_80hz_file_downsampled_by_polyphase_filter():
     assert "resample_poly" in ds.attrs["resample_method"]
     assert ds.sizes["time"] == 401 and float(ds.time[-1]) == 10.0
     inner = slice(20, -20)  # away from the filter's edge transients
-    for target, col in [("PtfmSurge", "PtfmSurge_[m]"), ("PtfmPitch", "PtfmPitch_[deg]"),
-                        ("RotSpeed", "RotSpeed_[rpm]")]:
+    for target, col in [
+        ("PtfmSurge", "PtfmSurge_[m]"),
+        ("PtfmPitch", "PtfmPitch_[deg]"),
+        ("RotSpeed", "RotSpeed_[rpm]"),
+    ]:
         err = np.abs(ds[target].values - raw[col].to_numpy()[::2])[inner]
         assert err.max() < 1e-3 * raw[col].std(), target
 
@@ -322,8 +342,7 @@ def test_rad_channels_converted_to_deg_and_rpm(tmp_path, step0, step0_raw):
     for ang in ("PtfmRoll", "PtfmPitch", "PtfmYaw", "RotSpeed"):
         assert ds[ang].attrs["units"] in ("deg", "rpm")
         assert "unit_conversion" in ds[ang].attrs
-        np.testing.assert_allclose(ds[ang].values, step0[ang].values[:201], rtol=1e-7,
-                                   atol=1e-9)
+        np.testing.assert_allclose(ds[ang].values, step0[ang].values[:201], rtol=1e-7, atol=1e-9)
     assert ds["PtfmPitch"].attrs["file_units"] == "rad"
 
 
@@ -367,9 +386,14 @@ def test_dlc1_shape_and_values(dlc1):
     # README: PtfmSurge 20.08 m, PtfmHeave -0.4443 m over t > 200 s
     assert float(late["PtfmSurge"].mean()) == pytest.approx(20.08, abs=0.005)
     assert float(late["PtfmHeave"].mean()) == pytest.approx(-0.4443, abs=5e-4)
-    for target, col in [("PtfmSurge", "PtfmSurge_[m]"), ("PtfmPitch", "PtfmPitch_[deg]"),
-                        ("TTDspFA", "TTDspFA_[m]"), ("RotSpeed", "RotSpeed_[rpm]"),
-                        ("Wave1Elev", "Wave1Elev_[m]"), ("GenTq", "GenTq_[kN-m]")]:
+    for target, col in [
+        ("PtfmSurge", "PtfmSurge_[m]"),
+        ("PtfmPitch", "PtfmPitch_[deg]"),
+        ("TTDspFA", "TTDspFA_[m]"),
+        ("RotSpeed", "RotSpeed_[rpm]"),
+        ("Wave1Elev", "Wave1Elev_[m]"),
+        ("GenTq", "GenTq_[kN-m]"),
+    ]:
         assert float(late[target].mean()) == pytest.approx(stats[col]["mean"], rel=1e-9, abs=1e-9)
         assert float(late[target].std()) == pytest.approx(stats[col]["std"], rel=1e-6, abs=1e-9)
 
@@ -379,9 +403,14 @@ def test_dlc1_shape_and_values(dlc1):
 def test_dlc_velocity_channels_agree_with_central_difference(dlc1, dlc2):
     for ds in (dlc1, dlc2):
         late = ds.time.values > 200
-        for disp, vel in [("PtfmSurge", "PtfmTVxi"), ("PtfmSway", "PtfmTVyi"),
-                          ("PtfmHeave", "PtfmTVzi"), ("PtfmRoll", "PtfmRVxi"),
-                          ("PtfmPitch", "PtfmRVyi"), ("PtfmYaw", "PtfmRVzi")]:
+        for disp, vel in [
+            ("PtfmSurge", "PtfmTVxi"),
+            ("PtfmSway", "PtfmTVyi"),
+            ("PtfmHeave", "PtfmTVzi"),
+            ("PtfmRoll", "PtfmRVxi"),
+            ("PtfmPitch", "PtfmRVyi"),
+            ("PtfmYaw", "PtfmRVzi"),
+        ]:
             dot = ds[f"{disp}_dot"]
             assert vel in dot.attrs["derivative_method"]
             assert dot.attrs["derivative_method"].startswith("file channel")
@@ -399,8 +428,11 @@ def test_dlc_velocity_channels_agree_with_central_difference(dlc1, dlc2):
 @needs_shared
 def test_inertial_angular_rates_option_and_its_error():
     """Raw PtfmRVxi/zi are not the roll/yaw rates in DLC1 (tiny roll and yaw, 4 deg pitch)."""
-    ds = read_openfast(SHARED / "DLC1.outb", angular_rates="inertial",
-                       channel_map={"PtfmSurge_dot": [], "PtfmHeave_dot": []})
+    ds = read_openfast(
+        SHARED / "DLC1.outb",
+        angular_rates="inertial",
+        channel_map={"PtfmSurge_dot": [], "PtfmHeave_dot": []},
+    )
     raw = read_openfast_channels(SHARED / "DLC1.outb")
     np.testing.assert_array_equal(ds["PtfmRoll_dot"].values, raw["PtfmRVxi_[deg/s]"].values)
     assert "first order" in ds["PtfmRoll_dot"].attrs["derivative_method"]
@@ -561,8 +593,11 @@ def test_nan_in_required_channel(tmp_path, step0_raw):
     t, chans = step0_cut(step0_raw)
     chans["PtfmHeave"][1][40] = np.nan
     p = write_out_text(tmp_path / "nan.out", t, chans)
-    with pytest.raises(DataError, match=r"non-finite value\(s\) in channel 'PtfmHeave_\[m\]'.*"
-                                        r"t = 1\.000 s"):
+    with pytest.raises(
+        DataError,
+        match=r"non-finite value\(s\) in channel 'PtfmHeave_\[m\]'.*"
+        r"t = 1\.000 s",
+    ):
         read_openfast(p)
 
 
@@ -571,8 +606,11 @@ def test_unknown_unit_of_required_channel(tmp_path, step0_raw):
     t, chans = step0_cut(step0_raw)
     chans["PtfmPitch"] = ("furlong", chans["PtfmPitch"][1])
     p = write_out_text(tmp_path / "unit.out", t, chans)
-    with pytest.raises(DataError, match=r"'PtfmPitch' in channel 'PtfmPitch_\[furlong\]' with an "
-                                        "unknown unit"):
+    with pytest.raises(
+        DataError,
+        match=r"'PtfmPitch' in channel 'PtfmPitch_\[furlong\]' with an "
+        "unknown unit",
+    ):
         read_openfast(p)
 
 
@@ -589,9 +627,10 @@ def test_non_increasing_time(tmp_path, step0_raw):
 @needs_pcrunch
 def test_non_uniform_time(tmp_path, step0_raw):
     t, chans = step0_cut(step0_raw)
-    keep = np.r_[0:30, 31:len(t)]  # one sample missing
-    p = write_out_text(tmp_path / "gap.out", t[keep], {k: (u, v[keep]) for k, (u, v) in
-                                                        chans.items()})
+    keep = np.r_[0:30, 31 : len(t)]  # one sample missing
+    p = write_out_text(
+        tmp_path / "gap.out", t[keep], {k: (u, v[keep]) for k, (u, v) in chans.items()}
+    )
     with pytest.raises(DataError, match="non-uniform time step"):
         read_openfast(p)
 

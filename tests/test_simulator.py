@@ -20,9 +20,11 @@ from workbench.errors import ConfigError
 # yaw 88-91 s, tower 0.53 Hz +-10 %. Ranges given without a tolerance (surge, sway, yaw) get 1 %
 # slack for the rounding of the published figures.
 TARGETS = {
-    "surge": (135.0 * 0.99, 143.0 * 1.01), "sway": (135.0 * 0.99, 143.0 * 1.01),
+    "surge": (135.0 * 0.99, 143.0 * 1.01),
+    "sway": (135.0 * 0.99, 143.0 * 1.01),
     "heave": (20.4 * 0.95, 20.4 * 1.05),
-    "roll": (27.8 * 0.95, 28.1 * 1.05), "pitch": (27.8 * 0.95, 28.1 * 1.05),
+    "roll": (27.8 * 0.95, 28.1 * 1.05),
+    "pitch": (27.8 * 0.95, 28.1 * 1.05),
     "yaw": (88.0 * 0.99, 91.0 * 1.01),
 }
 
@@ -67,8 +69,9 @@ def test_regular_wave_elevation_std():
 
 
 def test_irregular_wave_elevation_variance_matches_spectrum():
-    n, w, c = wave_components("jonswap", 5.0, 10.0, iec_jonswap_gamma(5, 10), 1800.0, 0.025, 2,
-                              (0.11, 3.2))
+    n, w, c = wave_components(
+        "jonswap", 5.0, 10.0, iec_jonswap_gamma(5, 10), 1800.0, 0.025, 2, (0.11, 3.2)
+    )
     eta = synthesize(w, c, n)
     assert abs(eta.var() / (5.0**2 / 16) - 1) < 0.03  # band-limited to 0.11-3.2 rad/s
 
@@ -110,8 +113,13 @@ def test_dlc1_heave_dominant_frequency_is_the_wave_frequency():
 
 def _free_decay(model, dof: int, offset: float, duration: float):
     case = LoadCase("decay", "free decay", "still", 1.0, 1.0, "steady", duration=duration)
-    opts = SimulationOptions(aero=False, waves=False, quadratic_drag=False, ramp_s=0.0,
-                             initial_offset=tuple(offset if j == dof else 0.0 for j in range(7)))
+    opts = SimulationOptions(
+        aero=False,
+        waves=False,
+        quadratic_drag=False,
+        ramp_s=0.0,
+        initial_offset=tuple(offset if j == dof else 0.0 for j in range(7)),
+    )
     r = model.simulate(case, opts)
     return r["time"], r["q"][:, dof]
 

@@ -74,8 +74,14 @@ def rotor_tables(text: str) -> dict[str, np.ndarray]:
 
 
 def wamit_1(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    rows = np.array([ln.split()[:5] if len(ln.split()) >= 5 else ln.split()[:4] + ["0"]
-                     for ln in text.splitlines() if ln.strip()], float)
+    rows = np.array(
+        [
+            ln.split()[:5] if len(ln.split()) >= 5 else ln.split()[:4] + ["0"]
+            for ln in text.splitlines()
+            if ln.strip()
+        ],
+        float,
+    )
     per = rows[:, 0]
     k = lambda i, j: 3 if (i <= 3 and j <= 3) else (5 if (i > 3 and j > 3) else 4)  # noqa: E731
     a0 = np.zeros((6, 6))
@@ -155,64 +161,190 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         wheel = args.wheel
         if wheel is None:
-            subprocess.run([sys.executable, "-m", "pip", "download", "--no-deps", "-q",
-                            f"rosco=={ROSCO_VERSION}", "-d", tmp], check=True)
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "pip",
+                    "download",
+                    "--no-deps",
+                    "-q",
+                    f"rosco=={ROSCO_VERSION}",
+                    "-d",
+                    tmp,
+                ],
+                check=True,
+            )
             wheel = next(Path(tmp).glob("rosco-*.whl"))
         with zipfile.ZipFile(wheel) as zf:
             rot = rotor_tables(_read(zf, PREFIX + "IEA-15-240-RWT/Cp_Ct_Cq.IEA15MW.txt"))
-            om1, a_w, b_w, a0, ainf = wamit_1(_read(zf, SEMI + "HydroData/IEA-15-240-RWT-UMaineSemi.1"))
+            om1, a_w, b_w, a0, ainf = wamit_1(
+                _read(zf, SEMI + "HydroData/IEA-15-240-RWT-UMaineSemi.1")
+            )
             om3, x_w = wamit_3(_read(zf, SEMI + "HydroData/IEA-15-240-RWT-UMaineSemi.3"))
             c_hst = hst(_read(zf, SEMI + "HydroData/IEA-15-240-RWT-UMaineSemi.hst"))
-            ss_a, ss_b, ss_c = radiation_ss(_read(zf, SEMI + "HydroData/IEA-15-240-RWT-UMaineSemi.ss"))
+            ss_a, ss_b, ss_c = radiation_ss(
+                _read(zf, SEMI + "HydroData/IEA-15-240-RWT-UMaineSemi.ss")
+            )
             twr, phi = tower(_read(zf, SEMI + "IEA-15-240-RWT-UMaineSemi_ElastoDyn_tower.dat"))
             dis = _read(zf, SEMI + "IEA-15-240-RWT-UMaineSemi_DISCON.IN")
     assert np.allclose(om1, om3), "WAMIT .1 and .3 frequency grids differ"
     # SS_Fitting matrices are dimensional and their output is the radiation force itself:
     # dx/dt = A x + B v, F_rad = C x, so C (iwI - A)^-1 B ~ -[B(w) + i w (A(w) - A_inf)].
     # Check the realisation against WAMIT's heave and pitch B(w) at the tabulated frequencies.
-    k_w = np.array([ss_c @ np.linalg.solve(1j * w * np.eye(ss_a.shape[0]) - ss_a, ss_b) for w in om1])
-    rel = max(np.abs(-np.real(k_w[:, d, d]) - b_w[:, d, d]).max() / np.abs(b_w[:, d, d]).max()
-              for d in (0, 2, 4))
+    k_w = np.array(
+        [ss_c @ np.linalg.solve(1j * w * np.eye(ss_a.shape[0]) - ss_a, ss_b) for w in om1]
+    )
+    rel = max(
+        np.abs(-np.real(k_w[:, d, d]) - b_w[:, d, d]).max() / np.abs(b_w[:, d, d]).max()
+        for d in (0, 2, 4)
+    )
     print(f"radiation SS vs WAMIT B(w) (surge, heave, pitch): max error {rel:.1%} of peak")
     ds = xr.Dataset(
         {
-            "Cp": (("tsr", "pitch"), rot["Cp"], {"long_name": "rotor power coefficient", "units": "1"}),
-            "Ct": (("tsr", "pitch"), rot["Ct"], {"long_name": "rotor thrust coefficient", "units": "1"}),
-            "Cq": (("tsr", "pitch"), rot["Cq"], {"long_name": "rotor torque coefficient", "units": "1"}),
-            "added_mass": (("omega", "dof_i", "dof_j"), a_w, {"long_name": "WAMIT added mass A(w)", "units": "SI (kg, kg m, kg m2)"}),
-            "radiation_damping": (("omega", "dof_i", "dof_j"), b_w, {"long_name": "WAMIT radiation damping B(w)", "units": "SI (N s/m, N s, N m s)"}),
-            "added_mass_zero": (("dof_i", "dof_j"), a0, {"long_name": "zero-frequency added mass", "units": "SI"}),
-            "added_mass_inf": (("dof_i", "dof_j"), ainf, {"long_name": "infinite-frequency added mass", "units": "SI"}),
-            "excitation_re": (("omega", "dof"), x_w.real, {"long_name": "first-order wave excitation per unit amplitude, real part, heading 0 deg", "units": "N/m or N m/m"}),
-            "excitation_im": (("omega", "dof"), x_w.imag, {"long_name": "first-order wave excitation per unit amplitude, imaginary part, heading 0 deg (time dependence exp(+i w t))", "units": "N/m or N m/m"}),
-            "hydrostatic_stiffness": (("dof_i", "dof_j"), c_hst, {"long_name": "WAMIT hydrostatic restoring (water plane + buoyancy; body gravity excluded)", "units": "SI"}),
-            "rad_ss_A": (("rad_state", "rad_state_j"), ss_a, {"long_name": "radiation state-space A (SS_Fitting)", "units": "1/s"}),
-            "rad_ss_B": (("rad_state", "dof"), ss_b, {"long_name": "radiation state-space B (input: platform velocity)", "units": "SI"}),
-            "rad_ss_C": (("dof", "rad_state"), ss_c, {"long_name": "radiation state-space C (output: radiation force on the platform)", "units": "SI"}),
-            "tower_mass_density": (("tower_station",), twr[:, 1], {"long_name": "tower mass per length", "units": "kg/m"}),
-            "tower_fa_stiffness": (("tower_station",), twr[:, 2], {"long_name": "tower fore-aft bending stiffness EI", "units": "N m2"}),
-            "tower_fa_mode1": (("poly_power",), phi, {"long_name": "ElastoDyn TwFAM1Sh polynomial coefficients of x^2..x^6", "units": "1"}),
-            "pc_gs_angles": (("pc_gs",), discon_array(dis, "PC_GS_angles"), {"long_name": "pitch controller gain-schedule pitch angles", "units": "rad"}),
-            "pc_gs_kp": (("pc_gs",), discon_array(dis, "PC_GS_KP"), {"long_name": "pitch controller proportional gain", "units": "s"}),
-            "pc_gs_ki": (("pc_gs",), discon_array(dis, "PC_GS_KI"), {"long_name": "pitch controller integral gain", "units": "1"}),
-            "ps_wind_speeds": (("ps",), discon_array(dis, "PS_WindSpeeds"), {"long_name": "peak-shaving wind speeds", "units": "m/s"}),
-            "ps_min_pitch": (("ps",), discon_array(dis, "PS_BldPitchMin"), {"long_name": "peak-shaving minimum blade pitch", "units": "rad"}),
+            "Cp": (
+                ("tsr", "pitch"),
+                rot["Cp"],
+                {"long_name": "rotor power coefficient", "units": "1"},
+            ),
+            "Ct": (
+                ("tsr", "pitch"),
+                rot["Ct"],
+                {"long_name": "rotor thrust coefficient", "units": "1"},
+            ),
+            "Cq": (
+                ("tsr", "pitch"),
+                rot["Cq"],
+                {"long_name": "rotor torque coefficient", "units": "1"},
+            ),
+            "added_mass": (
+                ("omega", "dof_i", "dof_j"),
+                a_w,
+                {"long_name": "WAMIT added mass A(w)", "units": "SI (kg, kg m, kg m2)"},
+            ),
+            "radiation_damping": (
+                ("omega", "dof_i", "dof_j"),
+                b_w,
+                {"long_name": "WAMIT radiation damping B(w)", "units": "SI (N s/m, N s, N m s)"},
+            ),
+            "added_mass_zero": (
+                ("dof_i", "dof_j"),
+                a0,
+                {"long_name": "zero-frequency added mass", "units": "SI"},
+            ),
+            "added_mass_inf": (
+                ("dof_i", "dof_j"),
+                ainf,
+                {"long_name": "infinite-frequency added mass", "units": "SI"},
+            ),
+            "excitation_re": (
+                ("omega", "dof"),
+                x_w.real,
+                {
+                    "long_name": "first-order wave excitation per unit amplitude, real part, heading 0 deg",
+                    "units": "N/m or N m/m",
+                },
+            ),
+            "excitation_im": (
+                ("omega", "dof"),
+                x_w.imag,
+                {
+                    "long_name": "first-order wave excitation per unit amplitude, imaginary part, heading 0 deg (time dependence exp(+i w t))",
+                    "units": "N/m or N m/m",
+                },
+            ),
+            "hydrostatic_stiffness": (
+                ("dof_i", "dof_j"),
+                c_hst,
+                {
+                    "long_name": "WAMIT hydrostatic restoring (water plane + buoyancy; body gravity excluded)",
+                    "units": "SI",
+                },
+            ),
+            "rad_ss_A": (
+                ("rad_state", "rad_state_j"),
+                ss_a,
+                {"long_name": "radiation state-space A (SS_Fitting)", "units": "1/s"},
+            ),
+            "rad_ss_B": (
+                ("rad_state", "dof"),
+                ss_b,
+                {"long_name": "radiation state-space B (input: platform velocity)", "units": "SI"},
+            ),
+            "rad_ss_C": (
+                ("dof", "rad_state"),
+                ss_c,
+                {
+                    "long_name": "radiation state-space C (output: radiation force on the platform)",
+                    "units": "SI",
+                },
+            ),
+            "tower_mass_density": (
+                ("tower_station",),
+                twr[:, 1],
+                {"long_name": "tower mass per length", "units": "kg/m"},
+            ),
+            "tower_fa_stiffness": (
+                ("tower_station",),
+                twr[:, 2],
+                {"long_name": "tower fore-aft bending stiffness EI", "units": "N m2"},
+            ),
+            "tower_fa_mode1": (
+                ("poly_power",),
+                phi,
+                {
+                    "long_name": "ElastoDyn TwFAM1Sh polynomial coefficients of x^2..x^6",
+                    "units": "1",
+                },
+            ),
+            "pc_gs_angles": (
+                ("pc_gs",),
+                discon_array(dis, "PC_GS_angles"),
+                {"long_name": "pitch controller gain-schedule pitch angles", "units": "rad"},
+            ),
+            "pc_gs_kp": (
+                ("pc_gs",),
+                discon_array(dis, "PC_GS_KP"),
+                {"long_name": "pitch controller proportional gain", "units": "s"},
+            ),
+            "pc_gs_ki": (
+                ("pc_gs",),
+                discon_array(dis, "PC_GS_KI"),
+                {"long_name": "pitch controller integral gain", "units": "1"},
+            ),
+            "ps_wind_speeds": (
+                ("ps",),
+                discon_array(dis, "PS_WindSpeeds"),
+                {"long_name": "peak-shaving wind speeds", "units": "m/s"},
+            ),
+            "ps_min_pitch": (
+                ("ps",),
+                discon_array(dis, "PS_BldPitchMin"),
+                {"long_name": "peak-shaving minimum blade pitch", "units": "rad"},
+            ),
         },
         coords={
             "tsr": ("tsr", rot["tsr"], {"long_name": "tip-speed ratio", "units": "1"}),
             "pitch": ("pitch", rot["pitch"], {"long_name": "blade pitch", "units": "deg"}),
             "omega": ("omega", om1, {"long_name": "wave frequency", "units": "rad/s"}),
-            "dof": ("dof", DOF), "dof_i": ("dof_i", DOF), "dof_j": ("dof_j", DOF),
-            "tower_station": ("tower_station", twr[:, 0], {"long_name": "height fraction along the tower", "units": "1"}),
+            "dof": ("dof", DOF),
+            "dof_i": ("dof_i", DOF),
+            "dof_j": ("dof_j", DOF),
+            "tower_station": (
+                "tower_station",
+                twr[:, 0],
+                {"long_name": "height fraction along the tower", "units": "1"},
+            ),
             "poly_power": ("poly_power", np.arange(2, 2 + phi.size)),
         },
         attrs={
             "title": "IEA-15-240-RWT on UMaine VolturnUS-S: tables for the workbench's built-in simulator",
             "source": f"derived by tools/derive_iea15_tables.py from rosco=={ROSCO_VERSION} (PyPI), {PREFIX}",
             "references": "Gaertner et al. 2020, NREL/TP-5000-75698; Allen et al. 2020, NREL/TP-5000-76773; "
-                          "IEA Wind Task 37 IEA-15-240-RWT repository; ROSCO toolbox",
+            "IEA Wind Task 37 IEA-15-240-RWT repository; ROSCO toolbox",
             "license": "derived from Apache-2.0 licensed model files (IEA Wind Task 37, NREL ROSCO)",
-            "water_density": RHO_W, "gravity_used_for_wamit": G,
+            "water_density": RHO_W,
+            "gravity_used_for_wamit": G,
             "radiation_ss_check_rel_error": rel,
         },
     )

@@ -37,8 +37,9 @@ def source_from_cfg(cfg: DictConfig):
         if cfg.get("dir") in (None, "???") or OmegaConf.is_missing(cfg, "dir"):
             raise ConfigError("data=openfast needs data.dir=<folder with DLC1.outb, ...>.")
         cmap = OmegaConf.to_container(cfg.get("channel_map") or {}, resolve=True)
-        return OpenFASTSource(cfg.dir, pattern=cfg.get("pattern", "{dlc}.outb"),
-                              channel_map=cmap or None)
+        return OpenFASTSource(
+            cfg.dir, pattern=cfg.get("pattern", "{dlc}.outb"), channel_map=cmap or None
+        )
     raise ConfigError(f"unknown data source {kind!r}; expected 'builtin' or 'openfast'.")
 
 
@@ -61,24 +62,39 @@ def run(cfg: DictConfig) -> int:
     from workbench.data import STATES, load_sample
 
     t0 = time.perf_counter()
-    ds = load_sample(cfg.case.sample, source=source_from_cfg(cfg.data),
-                     sensors=sensors_from_cfg(cfg.sensors), history_s=float(cfg.case.history_s))
+    ds = load_sample(
+        cfg.case.sample,
+        source=source_from_cfg(cfg.data),
+        sensors=sensors_from_cfg(cfg.sensors),
+        history_s=float(cfg.case.history_s),
+    )
     seg = ds.isel(time=ds["in_segment"].values.astype(bool))
     con = Console()
-    tab = Table(title=f"{ds.attrs['sample']} ({ds.attrs['dlc']}, segment {ds.attrs['segment']}, "
-                      f"{ds.attrs['segment_start_s']:.0f}-{ds.attrs['segment_end_s']:.0f} s) - "
-                      f"source: {ds.attrs['source']}")
+    tab = Table(
+        title=f"{ds.attrs['sample']} ({ds.attrs['dlc']}, segment {ds.attrs['segment']}, "
+        f"{ds.attrs['segment_start_s']:.0f}-{ds.attrs['segment_end_s']:.0f} s) - "
+        f"source: {ds.attrs['source']}"
+    )
     for col in ("variable", "unit", "mean", "std", "min", "max", "noise std"):
         tab.add_column(col, justify="left" if col in ("variable", "unit") else "right")
     for name in list(STATES) + ["Wave1Elev", "Wind1VelX"]:
         v = seg[name]
         meas = f"{name}_meas"
         noise = f"{float(seg[meas].attrs['noise_std']):.4g}" if meas in seg else "-"
-        tab.add_row(name, v.attrs["units"], f"{float(v.mean()):.4g}", f"{float(v.std()):.4g}",
-                    f"{float(v.min()):.4g}", f"{float(v.max()):.4g}", noise)
+        tab.add_row(
+            name,
+            v.attrs["units"],
+            f"{float(v.mean()):.4g}",
+            f"{float(v.std()):.4g}",
+            f"{float(v.min()):.4g}",
+            f"{float(v.max()):.4g}",
+            noise,
+        )
     con.print(tab)
-    con.print(f"generator {ds.attrs.get('generator_version', ds.attrs.get('generator'))}; "
-              f"noise seed {ds.attrs['noise_seed']}; {time.perf_counter() - t0:.1f} s")
+    con.print(
+        f"generator {ds.attrs.get('generator_version', ds.attrs.get('generator'))}; "
+        f"noise seed {ds.attrs['noise_seed']}; {time.perf_counter() - t0:.1f} s"
+    )
     return 0
 
 

@@ -40,8 +40,10 @@ def find_shared_openfast() -> Path | None:
     """
     env = os.environ.get("WORKBENCH_OPENFAST_DIR")
     cands = [Path(env)] if env else []
-    cands += [Path.cwd().parent / "shared/data/openfast-iea15",
-              Path(__file__).resolve().parents[2] / "shared/data/openfast-iea15"]
+    cands += [
+        Path.cwd().parent / "shared/data/openfast-iea15",
+        Path(__file__).resolve().parents[2] / "shared/data/openfast-iea15",
+    ]
     for c in cands:
         if (c / "DLC1.outb").exists():
             return c

@@ -1,4 +1,4 @@
-"""Where signals come from: the built-in simulator, OpenFAST files, the sensor model, the DLC matrix.
+"""Where signals come from: the built-in simulator, OpenFAST files, sensors, the DLC matrix.
 
 The one entry point for data is :func:`load_sample`::
 
@@ -30,9 +30,25 @@ from workbench.data.sources import BuiltinSource, OpenFASTSource, default_source
 from workbench.errors import ConfigError, DataError
 
 __all__ = [
-    "BuiltinSource", "DT", "INPUTS", "LoadCase", "OpenFASTSource", "STATES", "Sample", "Scaler",
-    "SensorModel", "dlc_names", "generate_records", "get_case", "get_sample", "input_matrix",
-    "load_record", "load_sample", "sample_ids", "select_samples", "state_matrix",
+    "BuiltinSource",
+    "DT",
+    "INPUTS",
+    "LoadCase",
+    "OpenFASTSource",
+    "STATES",
+    "Sample",
+    "Scaler",
+    "SensorModel",
+    "dlc_names",
+    "generate_records",
+    "get_case",
+    "get_sample",
+    "input_matrix",
+    "load_record",
+    "load_sample",
+    "sample_ids",
+    "select_samples",
+    "state_matrix",
 ]
 
 
@@ -54,9 +70,14 @@ def load_record(dlc: str, source: BuiltinSource | OpenFASTSource | None = None) 
     return (source or default_source()).record(get_case(dlc))
 
 
-def load_sample(sample: str | int | Sample, *, source: BuiltinSource | OpenFASTSource | None = None,
-                sensors: SensorModel | None = None, span: str = "segment",
-                history_s: float = 20.0) -> xr.Dataset:
+def load_sample(
+    sample: str | int | Sample,
+    *,
+    source: BuiltinSource | OpenFASTSource | None = None,
+    sensors: SensorModel | None = None,
+    span: str = "segment",
+    history_s: float = 20.0,
+) -> xr.Dataset:
     """Truth, inputs and noisy measurements of one sample of the DLC matrix.
 
     Parameters
@@ -98,28 +119,42 @@ def load_sample(sample: str | int | Sample, *, source: BuiltinSource | OpenFASTS
     i0 = int(round((smp.t_start - t[0]) / DT))
     i1 = int(round((smp.t_end - t[0]) / DT))  # exclusive: 40 s = 1600 samples
     if i0 < 0 or i1 > t.size:
-        raise DataError(f"the {smp.dlc} record covers {t[0]:.1f}-{t[-1]:.1f} s but sample "
-                        f"{smp.sample} needs {smp.t_start:.0f}-{smp.t_end:.0f} s.")
+        raise DataError(
+            f"the {smp.dlc} record covers {t[0]:.1f}-{t[-1]:.1f} s but sample "
+            f"{smp.sample} needs {smp.t_start:.0f}-{smp.t_end:.0f} s."
+        )
     seed = sensors.seed if sensors.seed is not None else 10000 + smp.index
     ds = apply_sensors(rec, sensors, reference=slice(t[i0], t[i1 - 1]), seed=seed)
     flag = xr.zeros_like(ds["time"], dtype="int8")
     flag[i0:i1] = 1
     ds["in_segment"] = flag.assign_attrs(
-        long_name="inside the sample's 40 s analysis segment", units="1",
-        flag_values="0 1", flag_meanings="history segment", role="auxiliary")
-    ds.attrs.update({
-        "sample": smp.sample, "dlc": smp.dlc, "segment": smp.segment, "case": smp.case,
-        "segment_start_s": float(t[i0]), "segment_end_s": float(t[i1 - 1] + DT),
-        "span": span, "history_s": float(history_s) if span == "segment" else float(t[i0] - t[0]),
-    })
+        long_name="inside the sample's 40 s analysis segment",
+        units="1",
+        flag_values="0 1",
+        flag_meanings="history segment",
+        role="auxiliary",
+    )
+    ds.attrs.update(
+        {
+            "sample": smp.sample,
+            "dlc": smp.dlc,
+            "segment": smp.segment,
+            "case": smp.case,
+            "segment_start_s": float(t[i0]),
+            "segment_end_s": float(t[i1 - 1] + DT),
+            "span": span,
+            "history_s": float(history_s) if span == "segment" else float(t[i0] - t[0]),
+        }
+    )
     if span == "segment":
         j0 = max(0, i0 - int(round(history_s / DT)))
         ds = ds.isel(time=slice(j0, i1))
     return ds
 
 
-def generate_records(dlcs: list[str] | None = None, source: BuiltinSource | None = None,
-                     progress: bool = True) -> list[xr.Dataset]:
+def generate_records(
+    dlcs: list[str] | None = None, source: BuiltinSource | None = None, progress: bool = True
+) -> list[xr.Dataset]:
     """Generate (or load from the cache) the records of several DLCs, with a progress bar.
 
     Parameters
@@ -144,8 +179,13 @@ def generate_records(dlcs: list[str] | None = None, source: BuiltinSource | None
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     out = []
-    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/"
-                  "{task.total}"), TimeElapsedColumn(), transient=False) as bar:
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        transient=False,
+    ) as bar:
         task = bar.add_task("records", total=len(cases))
         for c in cases:
             cached = src.is_cached(c)

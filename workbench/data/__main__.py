@@ -25,9 +25,12 @@ from workbench.reference import paper
 #: Natural-period targets of the spec (iea15_volturnus.md), s; tower as frequency in Hz.
 #: Ranges without a stated tolerance (surge, sway, yaw) get 1 % slack for rounding.
 PERIOD_TARGETS = {
-    "surge": (135.0 * 0.99, 143.0 * 1.01), "sway": (135.0 * 0.99, 143.0 * 1.01),
-    "heave": (20.4 * 0.95, 20.4 * 1.05), "roll": (27.8 * 0.95, 28.1 * 1.05),
-    "pitch": (27.8 * 0.95, 28.1 * 1.05), "yaw": (88.0 * 0.99, 91.0 * 1.01),
+    "surge": (135.0 * 0.99, 143.0 * 1.01),
+    "sway": (135.0 * 0.99, 143.0 * 1.01),
+    "heave": (20.4 * 0.95, 20.4 * 1.05),
+    "roll": (27.8 * 0.95, 28.1 * 1.05),
+    "pitch": (27.8 * 0.95, 28.1 * 1.05),
+    "yaw": (88.0 * 0.99, 91.0 * 1.01),
     "tower": (1 / (0.53 * 1.1), 1 / (0.53 * 0.9)),
 }
 
@@ -42,44 +45,75 @@ def _ratio(a: float, b: float) -> str:
 
 
 def cmd_stats(args: argparse.Namespace, con: Console) -> int:
+    """Print DLC1/DLC2 statistics beside the paper's Table 2 and the OpenFAST runs."""
     ref = paper()["table2"]
     of_dir = Path(args.openfast_dir) if args.openfast_dir else find_shared_openfast()
     for dlc in args.dlc:
         ours = load_record(dlc)
         full = _stats(ours, 0.0)
-        t = Table(title=f"{dlc}: built-in simulator vs the paper's Table 2 (0-1800 s, incl. start-up)")
+        t = Table(
+            title=f"{dlc}: built-in simulator vs the paper's Table 2 (0-1800 s, incl. start-up)"
+        )
         for col in ("channel", "unit", "paper mean", "ours", "ratio", "paper std", "ours", "ratio"):
             t.add_column(col, justify="right" if col not in ("channel", "unit") else "left")
         for i, c in enumerate(ref["channels"]):
             pm, ps = ref[dlc]["mean"][i], ref[dlc]["std"][i]
             om, os_ = full[c]
-            t.add_row(c, ours[c].attrs["units"], f"{pm:.4g}", f"{om:.4g}", _ratio(om, pm),
-                      f"{ps:.4g}", f"{os_:.4g}", _ratio(os_, ps))
+            t.add_row(
+                c,
+                ours[c].attrs["units"],
+                f"{pm:.4g}",
+                f"{om:.4g}",
+                _ratio(om, pm),
+                f"{ps:.4g}",
+                f"{os_:.4g}",
+                _ratio(os_, ps),
+            )
         con.print(t)
         if of_dir is None:
-            con.print("[yellow]OpenFAST reference runs not found (set --openfast-dir or "
-                      "WORKBENCH_OPENFAST_DIR); skipping that comparison.[/yellow]")
+            con.print(
+                "[yellow]OpenFAST reference runs not found (set --openfast-dir or "
+                "WORKBENCH_OPENFAST_DIR); skipping that comparison.[/yellow]"
+            )
             continue
         of = OpenFASTSource(of_dir).record(get_case(dlc))
         a, b = _stats(of, 200.0), _stats(ours, 200.0)
         t = Table(title=f"{dlc}: built-in simulator vs OpenFAST v5 ({of_dir.name}), t > 200 s")
-        for col in ("channel", "unit", "OpenFAST mean", "ours", "ratio", "OpenFAST std", "ours",
-                    "ratio"):
+        for col in (
+            "channel",
+            "unit",
+            "OpenFAST mean",
+            "ours",
+            "ratio",
+            "OpenFAST std",
+            "ours",
+            "ratio",
+        ):
             t.add_column(col, justify="right" if col not in ("channel", "unit") else "left")
         for c in DISPLACEMENTS:
-            t.add_row(c, ours[c].attrs["units"], f"{a[c][0]:.4g}", f"{b[c][0]:.4g}",
-                      _ratio(b[c][0], a[c][0]), f"{a[c][1]:.4g}", f"{b[c][1]:.4g}",
-                      _ratio(b[c][1], a[c][1]))
+            t.add_row(
+                c,
+                ours[c].attrs["units"],
+                f"{a[c][0]:.4g}",
+                f"{b[c][0]:.4g}",
+                _ratio(b[c][0], a[c][0]),
+                f"{a[c][1]:.4g}",
+                f"{b[c][1]:.4g}",
+                _ratio(b[c][1], a[c][1]),
+            )
         con.print(t)
-    con.print("Ratios are ours / reference. The paper's heave mean is positive where OpenFAST's is "
-              "negative (sign convention or absolute values); its Table 2 spans 0-1800 s and so "
-              "includes the start-up transient. See README 'Simulator vs OpenFAST'.")
+    con.print(
+        "Ratios are ours / reference. The paper's heave mean is positive where OpenFAST's is "
+        "negative (sign convention or absolute values); its Table 2 spans 0-1800 s and so "
+        "includes the start-up transient. See README 'Simulator vs OpenFAST'."
+    )
     return 0
 
 
 def cmd_periods(args: argparse.Namespace, con: Console) -> int:  # noqa: ARG001
-    from workbench.data.sources import _model
+    """Print the natural periods of the parked linearisation beside their targets."""
     from workbench.data.simulate import SimulatorParams
+    from workbench.data.sources import _model
 
     modes = _model(SimulatorParams()).natural_modes()
     t = Table(title="Natural periods of the built-in simulator (parked linearisation)")
@@ -88,13 +122,20 @@ def cmd_periods(args: argparse.Namespace, con: Console) -> int:  # noqa: ARG001
     for m in modes:
         lo, hi = PERIOD_TARGETS[m["dof"]]
         ok = lo <= m["period"] <= hi
-        t.add_row(m["dof"], f"{m['period']:.2f}", f"{m['frequency_hz']:.4f}",
-                  f"{m['damping_ratio']:.4f}", f"{lo:.1f}-{hi:.1f}", "yes" if ok else "[red]no[/red]")
+        t.add_row(
+            m["dof"],
+            f"{m['period']:.2f}",
+            f"{m['frequency_hz']:.4f}",
+            f"{m['damping_ratio']:.4f}",
+            f"{lo:.1f}-{hi:.1f}",
+            "yes" if ok else "[red]no[/red]",
+        )
     con.print(t)
     return 0
 
 
 def cmd_generate(args: argparse.Namespace, con: Console) -> int:
+    """Simulate (or load from the cache) the requested records."""
     recs = generate_records(args.dlc or None)
     con.print(f"{len(recs)} record(s) ready in the cache.")
     return 0
@@ -103,7 +144,9 @@ def cmd_generate(args: argparse.Namespace, con: Console) -> int:
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``python -m workbench.data``."""
-    ap = argparse.ArgumentParser(prog="python -m workbench.data", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        prog="python -m workbench.data", description=__doc__.split("\n")[0]
+    )
     sub = ap.add_subparsers(dest="cmd", required=True)
     s = sub.add_parser("stats", help="DLC1/DLC2 statistics vs the paper's Table 2 and OpenFAST")
     s.add_argument("--dlc", nargs="+", default=["DLC1", "DLC2"], choices=["DLC1", "DLC2"])
@@ -113,7 +156,9 @@ def main(argv: list[str] | None = None) -> int:
     sub.add_parser("periods", help="natural periods of the simulator vs their targets")
     args = ap.parse_args(argv)
     con = Console()
-    return {"stats": cmd_stats, "generate": cmd_generate, "periods": cmd_periods}[args.cmd](args, con)
+    return {"stats": cmd_stats, "generate": cmd_generate, "periods": cmd_periods}[args.cmd](
+        args, con
+    )
 
 
 if __name__ == "__main__":

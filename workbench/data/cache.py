@@ -49,7 +49,9 @@ def write_netcdf_atomic(ds: xr.Dataset, path: Path) -> None:
         raise
 
 
-def cached_dataset(kind: str, key: dict, build: Callable[[], xr.Dataset]) -> tuple[xr.Dataset, bool]:
+def cached_dataset(
+    kind: str, key: dict, build: Callable[[], xr.Dataset]
+) -> tuple[xr.Dataset, bool]:
     """Return the cached dataset for ``key`` or build, store and return it.
 
     Parameters

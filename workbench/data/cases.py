@@ -102,9 +102,13 @@ class LoadCase:
             raise ConfigError(f"wind must be 'steady', 'turbulent' or 'ramp', got {self.wind!r}.")
         if self.wave != "still":
             if not (self.hs > 0 and math.isfinite(self.hs)):
-                raise ConfigError(f"wave height Hs must be positive, got {self.hs!r} m ({self.dlc}).")
+                raise ConfigError(
+                    f"wave height Hs must be positive, got {self.hs!r} m ({self.dlc})."
+                )
             if not (self.tp > 0 and math.isfinite(self.tp)):
-                raise ConfigError(f"wave period Tp must be positive, got {self.tp!r} s ({self.dlc}).")
+                raise ConfigError(
+                    f"wave period Tp must be positive, got {self.tp!r} s ({self.dlc})."
+                )
         if not (self.duration > 0):
             raise ConfigError(f"duration must be positive, got {self.duration!r} s.")
         if self.wind == "ramp" and (self.ramp is None or len(self.ramp) != 2):
@@ -154,17 +158,29 @@ def _num(s: str) -> float | None:
 def _samples() -> dict[str, Sample]:
     out = {}
     for r in _rows():
-        paper = {k: _num(r[k]) for k in ("paper_vel_mean", "paper_vel_std",
-                                         "paper_ele_mean", "paper_ele_std")}
-        out[r["sample"]] = Sample(r["sample"], r["dlc"], r["case"], r["segment"],
-                                  float(r["t_start_s"]), float(r["t_end_s"]), paper)
+        paper = {
+            k: _num(r[k])
+            for k in ("paper_vel_mean", "paper_vel_std", "paper_ele_mean", "paper_ele_std")
+        }
+        out[r["sample"]] = Sample(
+            r["sample"],
+            r["dlc"],
+            r["case"],
+            r["segment"],
+            float(r["t_start_s"]),
+            float(r["t_end_s"]),
+            paper,
+        )
     return out
 
 
 def _ramp_from_windows(dlc: str) -> tuple[float, float]:
     """Least-squares line through the paper's window-mean winds of a ramp DLC, at 0 and 1800 s."""
-    pts = [((float(r["t_start_s"]) + float(r["t_end_s"])) / 2, float(r["paper_vel_mean"]))
-           for r in _rows() if r["dlc"] == dlc]
+    pts = [
+        ((float(r["t_start_s"]) + float(r["t_end_s"])) / 2, float(r["paper_vel_mean"]))
+        for r in _rows()
+        if r["dlc"] == dlc
+    ]
     n = len(pts)
     mt = sum(t for t, _ in pts) / n
     mu = sum(u for _, u in pts) / n
@@ -173,8 +189,26 @@ def _ramp_from_windows(dlc: str) -> tuple[float, float]:
 
 
 # Seeds: shared where the paper's Table 1 shows shared realisations (module docstring).
-_WAVE_SEED = {"DLC1": 1, "DLC2": 2, "DLC3": 3, "DLC4": 4, "DLC5": 4, "DLC6": 4, "DLC7": 7, "DLC8": 8}
-_WIND_SEED = {"DLC1": 1, "DLC2": 2, "DLC3": 3, "DLC4": 3, "DLC5": 5, "DLC6": 6, "DLC7": 7, "DLC8": 3}
+_WAVE_SEED = {
+    "DLC1": 1,
+    "DLC2": 2,
+    "DLC3": 3,
+    "DLC4": 4,
+    "DLC5": 4,
+    "DLC6": 4,
+    "DLC7": 7,
+    "DLC8": 8,
+}
+_WIND_SEED = {
+    "DLC1": 1,
+    "DLC2": 2,
+    "DLC3": 3,
+    "DLC4": 3,
+    "DLC5": 5,
+    "DLC6": 6,
+    "DLC7": 7,
+    "DLC8": 3,
+}
 
 
 @cache
@@ -224,9 +258,8 @@ def get_sample(sample_id: str | int) -> Sample:
     try:
         return _samples()[key]
     except KeyError:
-        raise DataError(
-            f"unknown sample {sample_id!r}; expected one of S1..S32{close_matches(key, _samples())}."
-        ) from None
+        hint = close_matches(key, _samples())
+        raise DataError(f"unknown sample {sample_id!r}; expected one of S1..S32{hint}.") from None
 
 
 def get_case(dlc: str) -> LoadCase:

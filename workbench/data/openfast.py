@@ -394,8 +394,9 @@ def _check_outb_layout(p: Path, raw: bytes) -> None:
         off += 8 + 16
         if not (1 <= len_name <= 1024 and 1 <= n_chan <= 1_000_000 and n_t >= 0):
             raise _corrupt(
-                p, f"implausible header: {n_chan} channels, {n_t} samples, names of {len_name} "
-                "characters"
+                p,
+                f"implausible header: {n_chan} channels, {n_t} samples, names of {len_name} "
+                "characters",
             )
         if fid != 3:
             off += 8 * n_chan
@@ -411,8 +412,9 @@ def _check_outb_layout(p: Path, raw: bytes) -> None:
     off += n_t * n_chan * (8 if fid == 3 else 2)
     if size < off:
         raise _corrupt(
-            p, f"{size} bytes where the header announces {n_chan} channels x {n_t} samples, "
-            f"{off} bytes"
+            p,
+            f"{size} bytes where the header announces {n_chan} channels x {n_t} samples, "
+            f"{off} bytes",
         )
     if size > off:
         raise _corrupt(p, f"{size - off} bytes beyond the {off} bytes its header announces")
@@ -455,8 +457,10 @@ def _read_out_text(p: Path, raw: bytes) -> tuple[pd.DataFrame, str, str]:
                 break
     if header is None:
         raise _corrupt(
-            p, "no channel-name line starting with 'Time' followed by a line of units in "
-            "parentheses in its first 200 lines", "it is not OpenFAST text output"
+            p,
+            "no channel-name line starting with 'Time' followed by a line of units in "
+            "parentheses in its first 200 lines",
+            "it is not OpenFAST text output",
         )
     names = [t.strip("\"'") for t in lines[header].split()]
     units = [u.strip().replace("sec", "s") for u in units]
@@ -540,8 +544,9 @@ def read_openfast_channels(path: str | Path) -> pd.DataFrame:
     p = _existing_file(path)
     loaded = _load(p)
     df = loaded.df
-    df.attrs.update(file=str(p), file_sha256=loaded.sha256, reader=loaded.reader,
-                    description=loaded.description)
+    df.attrs.update(
+        file=str(p), file_sha256=loaded.sha256, reader=loaded.reader, description=loaded.description
+    )
     return df
 
 
@@ -813,9 +818,7 @@ def read_openfast(
     fallback is recorded in ``wind_note``.
     """
     if angular_rates not in ("euler", "inertial"):
-        raise ConfigError(
-            f"angular_rates must be 'euler' or 'inertial', got {angular_rates!r}."
-        )
+        raise ConfigError(f"angular_rates must be 'euler' or 'inertial', got {angular_rates!r}.")
     cmap = ChannelMap.from_overrides(channel_map)
     case = get_case(dlc) if dlc is not None else None
     p = _existing_file(path)
@@ -851,9 +854,7 @@ def read_openfast(
         must = target in _REQUIRED or target in cmap.overridden
         if hit is None:
             if must:
-                hint = next(
-                    (h for h in (close_matches(n, file_names) for n in tried) if h), ""
-                )
+                hint = next((h for h in (close_matches(n, file_names) for n in tried) if h), "")
                 raise DataError(
                     f"the file {p} has no channel for {target!r} (tried "
                     f"{', '.join(tried)}){hint}; expected one of these channels or a "
@@ -978,7 +979,9 @@ def read_openfast(
         attrs["skipped_channels"] = json.dumps(skipped)
     ordered = [n for n in schema.STATES + schema.INPUTS + tuple(schema.AUXILIARY) if n in out]
     return schema.make_record(
-        grid.t_out, {n: out[n] for n in ordered}, attrs,
+        grid.t_out,
+        {n: out[n] for n in ordered},
+        attrs,
         {n: channel_attrs[n] for n in ordered},
     )
 
@@ -1047,15 +1050,17 @@ def openfast_folder_record(
     for w in wanted:
         cand = folder / w
         if cand.is_file():
-            return read_openfast(cand, channel_map=channel_map, dlc=case.dlc,
-                                 angular_rates=angular_rates)
+            return read_openfast(
+                cand, channel_map=channel_map, dlc=case.dlc, angular_rates=angular_rates
+            )
     for w in wanted:
         target = folder / w
         if target.parent.is_dir():
             for f in sorted(target.parent.iterdir()):
                 if f.name.lower() == target.name.lower() and f.is_file():
-                    return read_openfast(f, channel_map=channel_map, dlc=case.dlc,
-                                         angular_rates=angular_rates)
+                    return read_openfast(
+                        f, channel_map=channel_map, dlc=case.dlc, angular_rates=angular_rates
+                    )
     present = sorted(
         f.name for f in folder.iterdir() if f.is_file() and f.suffix.lower() in (".out", ".outb")
     )

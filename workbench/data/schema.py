@@ -124,7 +124,9 @@ def state_matrix(ds: xr.Dataset, kind: str = "truth", names: Sequence[str] = STA
             if kind == "measurement" and n in ds:
                 out[:, j] = np.nan  # state not measured by this sensor layout
                 continue
-            raise DataError(f"the dataset has no variable {var!r}{close_matches(var, ds.data_vars)}.")
+            raise DataError(
+                f"the dataset has no variable {var!r}{close_matches(var, ds.data_vars)}."
+            )
         out[:, j] = ds[var].values
     return out
 
@@ -168,8 +170,13 @@ def make_record(
         data_vars[name] = ("time", np.asarray(values, dtype=float), a)
     ds = xr.Dataset(
         data_vars,
-        coords={"time": ("time", np.asarray(time, float),
-                         {"units": "s", "long_name": "simulation time", "standard_name": "time"})},
+        coords={
+            "time": (
+                "time",
+                np.asarray(time, float),
+                {"units": "s", "long_name": "simulation time", "standard_name": "time"},
+            )
+        },
         attrs=dict(attrs),
     )
     ds.attrs.setdefault("Conventions", "CF-1.10")
@@ -188,9 +195,7 @@ def validate_record(ds: xr.Dataset, where: str = "the record") -> None:
     """
     for name in STATES + INPUTS:
         if name not in ds:
-            raise DataError(
-                f"{where} has no channel {name!r}{close_matches(name, ds.data_vars)}."
-            )
+            raise DataError(f"{where} has no channel {name!r}{close_matches(name, ds.data_vars)}.")
         v = ds[name].values
         bad = ~np.isfinite(v)
         if bad.any():

@@ -65,15 +65,19 @@ class SensorModel:
 
     def __post_init__(self) -> None:
         if self.units not in ("normalized", "physical"):
-            raise ConfigError(f"sensor units must be 'normalized' or 'physical', got {self.units!r}.")
+            raise ConfigError(
+                f"sensor units must be 'normalized' or 'physical', got {self.units!r}."
+            )
         if not (self.noise >= 0 and np.isfinite(self.noise)):
             raise ConfigError(f"sensor noise must be a non-negative number, got {self.noise!r}.")
         if self.units == "physical" and not self.physical_sigma:
             raise ConfigError("physical sensor units need physical_sigma (noise std per state).")
         for name in list(self.layout or []) + list(self.physical_sigma or {}):
             if name not in STATES:
-                raise ConfigError(f"unknown state {name!r} in the sensor model"
-                                  f"{close_matches(name, STATES)}; expected one of the 16 states.")
+                raise ConfigError(
+                    f"unknown state {name!r} in the sensor model"
+                    f"{close_matches(name, STATES)}; expected one of the 16 states."
+                )
         for label, v in (("dropout_rate", self.dropout_rate), ("outlier_rate", self.outlier_rate)):
             if not (0 <= v < 1):
                 raise ConfigError(f"{label} must be in [0, 1), got {v!r}.")
@@ -93,8 +97,13 @@ class SensorModel:
         return {"sensor_model": json.dumps(d, default=str)}
 
 
-def apply_sensors(record: xr.Dataset, model: SensorModel, *, reference: slice, seed: int,
-                  ) -> xr.Dataset:
+def apply_sensors(
+    record: xr.Dataset,
+    model: SensorModel,
+    *,
+    reference: slice,
+    seed: int,
+) -> xr.Dataset:
     """Add ``<state>_meas`` variables to a record.
 
     Parameters
@@ -134,9 +143,16 @@ def apply_sensors(record: xr.Dataset, model: SensorModel, *, reference: slice, s
             n_runs = rng.poisson(model.dropout_rate * n / mean_len)
             for start in rng.integers(0, n, n_runs):
                 y[start : start + max(1, int(rng.exponential(mean_len)))] = np.nan
-        out[measurement_name(state)] = ("time", y, {
-            "units": units(state), "long_name": long_name(measurement_name(state)),
-            "role": "measurement", "noise_std": sigma})
+        out[measurement_name(state)] = (
+            "time",
+            y,
+            {
+                "units": units(state),
+                "long_name": long_name(measurement_name(state)),
+                "role": "measurement",
+                "noise_std": sigma,
+            },
+        )
     out.attrs.update(model.to_attrs())
     out.attrs["noise_seed"] = seed
     return out
@@ -169,8 +185,10 @@ class Scaler:
         bad = ~np.isfinite(std) | (std <= 0)
         if bad.any():
             j = int(np.argmax(bad))
-            raise DataError(f"cannot scale channel {names[j]!r}: it is constant or has no finite "
-                            "values in the analysis segment.")
+            raise DataError(
+                f"cannot scale channel {names[j]!r}: it is constant or has no finite "
+                "values in the analysis segment."
+            )
         return cls(mean, std)
 
     def transform(self, x: np.ndarray) -> np.ndarray:

@@ -63,8 +63,12 @@ class BuiltinSource:
         """Everything that defines the record (the cache key)."""
         from workbench.data.simulate import generator_version
 
-        return {"generator": generator_version(), "case": self._case(case).to_dict(),
-                "params": self._params().to_dict(), "options": asdict(self._options())}
+        return {
+            "generator": generator_version(),
+            "case": self._case(case).to_dict(),
+            "params": self._params().to_dict(),
+            "options": asdict(self._options()),
+        }
 
     def record(self, case: LoadCase) -> xr.Dataset:
         """The clean record of a load case (simulated once, then served from the cache)."""
@@ -73,8 +77,9 @@ class BuiltinSource:
         case = self._case(case)
 
         def build() -> xr.Dataset:
-            ds = simulate_record(case, self._params(), self._options(),
-                                 model=_model(self._params()))
+            ds = simulate_record(
+                case, self._params(), self._options(), model=_model(self._params())
+            )
             ds.attrs["workbench_version"] = __version__
             return ds
 
@@ -98,15 +103,22 @@ def _model(params):
 
     def build() -> xr.Dataset:
         t = mooring_table(params)
-        return xr.Dataset({"force": (("surge", "dof"), t["force"]),
-                           "stiffness": (("surge", "dof", "dof_j"), t["stiffness"])},
-                          coords={"surge": t["surge"]},
-                          attrs={"title": "MoorPy mooring table", "units": "N, N m, N/m"})
+        return xr.Dataset(
+            {
+                "force": (("surge", "dof"), t["force"]),
+                "stiffness": (("surge", "dof", "dof_j"), t["stiffness"]),
+            },
+            coords={"surge": t["surge"]},
+            attrs={"title": "MoorPy mooring table", "units": "N, N m, N/m"},
+        )
 
     key = {"mooring": asdict(params.mooring), "env": asdict(params.env), "v": 1}
     ds, _ = cached_dataset("mooring", key, build)
-    table = {"surge": ds["surge"].values, "force": ds["force"].values,
-             "stiffness": ds["stiffness"].values}
+    table = {
+        "surge": ds["surge"].values,
+        "force": ds["force"].values,
+        "stiffness": ds["stiffness"].values,
+    }
     return FOWTModel(params, mooring=table)
 
 
@@ -131,8 +143,12 @@ class OpenFASTSource:
 
     def key(self, case: LoadCase) -> dict:
         """Provenance of the record (folder, pattern, channel map)."""
-        return {"dir": str(Path(self.dir).resolve()), "pattern": self.pattern,
-                "channel_map": dict(self.channel_map or {}), "dlc": case.dlc}
+        return {
+            "dir": str(Path(self.dir).resolve()),
+            "pattern": self.pattern,
+            "channel_map": dict(self.channel_map or {}),
+            "dlc": case.dlc,
+        }
 
     def record(self, case: LoadCase) -> xr.Dataset:
         """Read the DLC's file into a record."""
@@ -140,10 +156,13 @@ class OpenFASTSource:
 
         d = Path(self.dir).expanduser()
         if not d.is_dir():
-            raise DataError(f"OpenFAST data folder {str(d)!r} does not exist; expected a folder "
-                            "with one output file per DLC (e.g. DLC1.outb).")
-        return openfast_folder_record(d, case.dlc, pattern=self.pattern,
-                                      channel_map=dict(self.channel_map or {}) or None)
+            raise DataError(
+                f"OpenFAST data folder {str(d)!r} does not exist; expected a folder "
+                "with one output file per DLC (e.g. DLC1.outb)."
+            )
+        return openfast_folder_record(
+            d, case.dlc, pattern=self.pattern, channel_map=dict(self.channel_map or {}) or None
+        )
 
     def is_cached(self, case: LoadCase) -> bool:  # noqa: ARG002 - same interface as BuiltinSource
         """OpenFAST files are read directly (no generation step)."""
@@ -153,8 +172,6 @@ class OpenFASTSource:
 def default_source() -> BuiltinSource:
     """The embedded default: the built-in simulator with the deck's parameters."""
     return BuiltinSource()
-
-
 
 
 __all__ = ["BuiltinSource", "OpenFASTSource", "default_source"]

@@ -19,8 +19,13 @@ from workbench.data.schema import DISPLACEMENTS, make_record
 from workbench.data.simulate.model import FOWTModel, SimulationOptions
 from workbench.data.simulate.params import SimulatorParams
 
-__all__ = ["FOWTModel", "SimulationOptions", "SimulatorParams", "generator_version",
-           "simulate_record"]
+__all__ = [
+    "FOWTModel",
+    "SimulationOptions",
+    "SimulatorParams",
+    "generator_version",
+    "simulate_record",
+]
 
 #: Bumped by hand when the physics change in a way the source hash would not show.
 PHYSICS_VERSION = "1"
@@ -44,9 +49,12 @@ _RAD = 180.0 / np.pi
 _RPM = 30.0 / np.pi
 
 
-def simulate_record(case: LoadCase, params: SimulatorParams | None = None,
-                    options: SimulationOptions | None = None,
-                    model: FOWTModel | None = None) -> xr.Dataset:
+def simulate_record(
+    case: LoadCase,
+    params: SimulatorParams | None = None,
+    options: SimulationOptions | None = None,
+    model: FOWTModel | None = None,
+) -> xr.Dataset:
     """Simulate one load case and return it as a record of the signal schema.
 
     Parameters
@@ -87,10 +95,13 @@ def simulate_record(case: LoadCase, params: SimulatorParams | None = None,
     ch["GenPwr"] = r["gen_torque"] * r["omega"] * m.p.rna.generator_efficiency / 1e3
     ch["RtVAvgxh"] = r["wind_rel"]
     exact = {f"{n}_dot": {"derivative_method": "model state (exact)"} for n in DISPLACEMENTS[:7]}
-    exact["RotSpeed_dot"] = {"derivative_method":
-                             "model right-hand side (aerodynamic - generator torque) / inertia"}
-    exact["RotThrust"] = {"comment": "aerodynamic thrust only (OpenFAST's RotThrust also carries "
-                                     "the rotor weight component along the tilted shaft)"}
+    exact["RotSpeed_dot"] = {
+        "derivative_method": "model right-hand side (aerodynamic - generator torque) / inertia"
+    }
+    exact["RotThrust"] = {
+        "comment": "aerodynamic thrust only (OpenFAST's RotThrust also carries "
+        "the rotor weight component along the tilted shaft)"
+    }
     attrs = {
         "title": f"built-in simulator record, {case.dlc}",
         "source": "builtin",

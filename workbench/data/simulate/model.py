@@ -160,7 +160,7 @@ class FOWTModel:
 
     # ------------------------------------------------------------------ loads
     def mooring_force(self, q: np.ndarray) -> np.ndarray:
-        """Mooring load on the platform (6,) at position q: table in surge + first-order coupling."""
+        """Mooring load on the platform (6,) at q: surge table + first-order coupling."""
         xs = self.moor["surge"]
         x = min(max(q[0], xs[0]), xs[-1])
         k = min(int((x - xs[0]) / (xs[1] - xs[0])), xs.size - 2)
@@ -169,8 +169,9 @@ class FOWTModel:
         stiff = (1 - f) * self.moor["stiffness"][k] + f * self.moor["stiffness"][k + 1]
         return force - stiff[:, 1:6] @ q[1:6]
 
-    def _rotor_loads(self, qd: np.ndarray, omega: float, pitch: float, wind: float,
-                     torque_gen: float) -> tuple[np.ndarray, float, float, float]:
+    def _rotor_loads(
+        self, qd: np.ndarray, omega: float, pitch: float, wind: float, torque_gen: float
+    ) -> tuple[np.ndarray, float, float, float]:
         """Generalised rotor loads (7,), aero torque, thrust and relative wind."""
         s = self.s
         v_apex = s.apex_jacobian @ qd
@@ -182,9 +183,10 @@ class FOWTModel:
         f = s.apex_jacobian.T @ (thrust * s.shaft_dir) + s.rna_rot_jacobian.T @ moment
         return f, q_aero, thrust, u_rel
 
-    def residual_loads(self, q: np.ndarray, qd: np.ndarray, current: float,
-                       quadratic_drag: bool = True) -> np.ndarray:
-        """Loads not in the linear part, except rotor and waves: constant, mooring remainder, drag."""
+    def residual_loads(
+        self, q: np.ndarray, qd: np.ndarray, current: float, quadratic_drag: bool = True
+    ) -> np.ndarray:
+        """Loads outside the linear part except rotor and waves: preload, mooring rest, drag."""
         f = self.f_const.copy()
         f[:6] += self.mooring_force(q) + self.k_moor0 @ q[:6]
         if quadratic_drag:
@@ -194,8 +196,9 @@ class FOWTModel:
         return f
 
     # ------------------------------------------------------------------ steady state
-    def steady_state(self, wind: float, current: float = 0.0, aero: bool = True
-                     ) -> dict[str, float | np.ndarray]:
+    def steady_state(
+        self, wind: float, current: float = 0.0, aero: bool = True
+    ) -> dict[str, float | np.ndarray]:
         """Static equilibrium at a steady wind: platform position, rotor speed, pitch, torque.
 
         The rotor operating point is the controller's steady state (TSR tracking below rated,
@@ -209,8 +212,10 @@ class FOWTModel:
         q = np.zeros(NQ)
         if aero:
             t = tables()
-            pmin = max(c.pc_min_pitch, float(np.interp(wind, t["ps_wind_speeds"].values,
-                                                        t["ps_min_pitch"].values)))
+            pmin = max(
+                c.pc_min_pitch,
+                float(np.interp(wind, t["ps_wind_speeds"].values, t["ps_min_pitch"].values)),
+            )
             omega = min(max(c.tsr_opt * wind / radius, c.vs_min_speed), c.vs_rated_speed)
             pitch = pmin
             _, q_aero = self.aero.loads(wind, omega, pitch)
@@ -234,8 +239,9 @@ class FOWTModel:
             jac = -self.k_lin.copy()
             dq = np.zeros(NQ)
             dq[0] = 1e-3
-            jac[:6, 0] += (self.mooring_force(q + dq) - self.mooring_force(q - dq))[:6] / 2e-3 \
-                + self.k_moor0[:, 0]
+            jac[:6, 0] += (self.mooring_force(q + dq) - self.mooring_force(q - dq))[
+                :6
+            ] / 2e-3 + self.k_moor0[:, 0]
             step = np.linalg.solve(jac, -r)
             q = q + step
             if np.abs(step).max() < 1e-9:
@@ -270,13 +276,20 @@ class FOWTModel:
             k = int(np.argmax(score))
             taken.add(k)
             s = lam[k]
-            out.append({"dof": name, "period": float(2 * np.pi / abs(s.imag)),
-                        "frequency_hz": float(abs(s.imag) / (2 * np.pi)),
-                        "damping_ratio": float(-s.real / abs(s))})
+            out.append(
+                {
+                    "dof": name,
+                    "period": float(2 * np.pi / abs(s.imag)),
+                    "frequency_hz": float(abs(s.imag) / (2 * np.pi)),
+                    "damping_ratio": float(-s.real / abs(s)),
+                }
+            )
         return out
 
     # ------------------------------------------------------------------ simulation
-    def simulate(self, case: LoadCase, options: SimulationOptions | None = None) -> dict[str, np.ndarray]:
+    def simulate(
+        self, case: LoadCase, options: SimulationOptions | None = None
+    ) -> dict[str, np.ndarray]:
         """Simulate one load case.
 
         Parameters
@@ -298,14 +311,29 @@ class FOWTModel:
         if o.initial not in ("equilibrium", "rest"):
             raise ConfigError(f"initial must be 'equilibrium' or 'rest', got {o.initial!r}.")
         h = o.dt
-        n, omega_grid, c = wave_components(case.wave if o.waves else "still", case.hs, case.tp,
-                                           case.jonswap_gamma if case.wave == "jonswap" else 1.0,
-                                           case.duration, h, case.wave_seed, self.p.wave_cutoff)
+        n, omega_grid, c = wave_components(
+            case.wave if o.waves else "still",
+            case.hs,
+            case.tp,
+            case.jonswap_gamma if case.wave == "jonswap" else 1.0,
+            case.duration,
+            h,
+            case.wave_seed,
+            self.p.wave_cutoff,
+        )
         wave = synthesize(omega_grid, c, n)
         f_wave = synthesize(omega_grid, c, n, excitation_transfer(omega_grid))  # (n, 6)
-        wind, wind_rotor = hub_wind(case.wind, case.wind_mean, case.turbulence, case.ramp,
-                                    case.duration, h, case.wind_seed, self.p.hub_height,
-                                    rotor_radius=self.p.rna.rotor_radius)
+        wind, wind_rotor = hub_wind(
+            case.wind,
+            case.wind_mean,
+            case.turbulence,
+            case.ramp,
+            case.duration,
+            h,
+            case.wind_seed,
+            self.p.hub_height,
+            rotor_radius=self.p.rna.rotor_radius,
+        )
         if o.ramp_s > 0:
             tt = np.arange(n) * h
             fade = np.where(tt < o.ramp_s, 0.5 - 0.5 * np.cos(np.pi * tt / o.ramp_s), 1.0)
@@ -325,19 +353,35 @@ class FOWTModel:
         if o.initial == "equilibrium":
             st = self.steady_state(float(wind_rotor[0]), case.current, aero=o.aero)
         else:
-            st = {"q": np.zeros(NQ), "omega": 0.7906 if o.aero else 0.0,  # ElastoDyn RotSpeed 7.55 rpm
-                  "pitch": np.deg2rad(1.0), "torque": 0.0}
+            st = {
+                "q": np.zeros(NQ),
+                "omega": 0.7906 if o.aero else 0.0,  # ElastoDyn RotSpeed 7.55 rpm
+                "pitch": np.deg2rad(1.0),
+                "torque": 0.0,
+            }
         x[:NQ] = st["q"]
         if o.initial_offset is not None:
             x[:NQ] += np.asarray(o.initial_offset, float)
         x[2 * NQ] = float(st["omega"])
-        ctrl = Controller(self.p, h, float(st["omega"]), float(wind_rotor[0]), float(st["pitch"]),
-                          float(st["torque"])) if o.aero else None
+        ctrl = (
+            Controller(
+                self.p,
+                h,
+                float(st["omega"]),
+                float(wind_rotor[0]),
+                float(st["pitch"]),
+                float(st["torque"]),
+            )
+            if o.aero
+            else None
+        )
         torque, pitch = float(st["torque"]), float(st["pitch"])
         out_q = np.empty((n, NQ))
         out_qd = np.empty((n, NQ))
-        out = {k: np.empty(n) for k in ("omega", "omega_dot", "pitch", "gen_torque", "thrust",
-                                        "wind_rel")}
+        out = {
+            k: np.empty(n)
+            for k in ("omega", "omega_dot", "pitch", "gen_torque", "thrust", "wind_rel")
+        }
         r_prev = None
         slope = self.s.rna_rot_jacobian[1]
         for k in range(n):
@@ -347,8 +391,9 @@ class FOWTModel:
             r = np.empty(NQ + 1)
             r[:NQ] = self.residual_loads(q, qd, case.current, o.quadratic_drag)
             if o.aero:
-                fa, q_aero, thrust, u_rel = self._rotor_loads(qd, om, pitch, float(wind_rotor[k]),
-                                                              torque)
+                fa, q_aero, thrust, u_rel = self._rotor_loads(
+                    qd, om, pitch, float(wind_rotor[k]), torque
+                )
                 r[:NQ] += fa
                 r[NQ] = q_aero - torque
             else:
@@ -367,9 +412,19 @@ class FOWTModel:
             x = phi @ x + ex[k] + g01 @ r - g1 @ r_prev
             r_prev = r
             if ctrl is not None:
-                torque, pitch = ctrl.step(float(x[2 * NQ]), float(wind_rotor[min(k + 1, n - 1)]),
-                                          float(slope @ x[NQ : 2 * NQ]))
+                torque, pitch = ctrl.step(
+                    float(x[2 * NQ]),
+                    float(wind_rotor[min(k + 1, n - 1)]),
+                    float(slope @ x[NQ : 2 * NQ]),
+                )
             if not math.isfinite(x[0]):
                 raise ConfigError(f"the simulation of {case.dlc} diverged at t = {k * h:.2f} s.")
-        return {"time": np.arange(n) * h, "q": out_q, "qd": out_qd, **out, "wind": wind,
-                "wind_rotor": wind_rotor, "wave": wave}
+        return {
+            "time": np.arange(n) * h,
+            "q": out_q,
+            "qd": out_qd,
+            **out,
+            "wind": wind,
+            "wind_rotor": wind_rotor,
+            "wave": wave,
+        }

@@ -27,15 +27,24 @@ def _system(mp_params: MooringParams, env):
     ms = mp.System(depth=env.depth, rho=env.rho_water, g=env.g)
     d = mp_params.diameter
     w = (mp_params.mass_per_length - env.rho_water * np.pi / 4 * d**2) * env.g
-    ms.lineTypes["main"] = dict(name="main", d_vol=d, m=mp_params.mass_per_length,
-                                EA=mp_params.ea, w=w, MBL=1e12, input_d=d, material="chain")
+    ms.lineTypes["main"] = dict(
+        name="main",
+        d_vol=d,
+        m=mp_params.mass_per_length,
+        EA=mp_params.ea,
+        w=w,
+        MBL=1e12,
+        input_d=d,
+        material="chain",
+    )
     ms.addBody(-1, [0, 0, 0, 0, 0, 0])
     for fair, anch in zip(mp_params.fairleads, mp_params.anchors, strict=True):
         ms.addPoint(1, list(anch))
         ms.addPoint(1, list(fair))
         ms.bodyList[0].attachPoint(len(ms.pointList), list(fair))
-        ms.addLine(mp_params.line_length, "main", pointA=len(ms.pointList) - 1,
-                   pointB=len(ms.pointList))
+        ms.addLine(
+            mp_params.line_length, "main", pointA=len(ms.pointList) - 1, pointB=len(ms.pointList)
+        )
     ms.initialize()
     return ms
 

@@ -75,13 +75,18 @@ class RNAParams:
     hub_mass: float = 69131.0  # kg, HubMass [ED]
     blade_mass: float = 67.9e3  # kg per blade (x3) [SPEC]
     nacelle_mass: float = 644857.0  # kg, NacMass [ED]
-    nacelle_cm: tuple[float, float] = (-5.125, 4.315)  # m from tower top (x downwind, z), NacCMxn/zn [ED]
+    nacelle_cm: tuple[float, float] = (
+        -5.125,
+        4.315,
+    )  # m from tower top (x downwind, z), NacCMxn/zn [ED]
     nacelle_yaw_inertia: float = 32929058.0  # kg m^2, NacYIner [ED]
     yaw_bearing_mass: float = 28249.0  # kg, YawBrMass [ED]
     overhang: float = -12.098  # m, OverHang (negative = upwind) [ED]
     shaft_tilt_deg: float = 6.0  # deg, |ShftTilt| [ED] (rotor nose up)
     twr2shft: float = 4.3495  # m, Twr2Shft [ED]
-    drivetrain_inertia: float = 312456272.0  # kg m^2 rotor + hub + generator on the LSS, WE_Jtot [DISCON]
+    drivetrain_inertia: float = (
+        312456272.0  # kg m^2 rotor + hub + generator on the LSS, WE_Jtot [DISCON]
+    )
     generator_inertia: float = 1836784.0  # kg m^2, GenIner [ED] (direct drive, gear ratio 1)
     generator_efficiency: float = 0.95756  # VS_GenEff [DISCON]
 
@@ -125,10 +130,20 @@ class MooringParams:
     mass_per_length: float = 685.0  # kg/m, MassDen [MD]
     ea: float = 3.27e9  # N, EA [MD]
     fairleads: tuple[tuple[float, float, float], ...] = (
-        (-58.0, 0.0, -14.0), (29.0, 50.229, -14.0), (29.0, -50.229, -14.0))  # m [MD]
+        (-58.0, 0.0, -14.0),
+        (29.0, 50.229, -14.0),
+        (29.0, -50.229, -14.0),
+    )  # m [MD]
     anchors: tuple[tuple[float, float, float], ...] = (
-        (-837.6, 0.0, -200.0), (418.8, 725.383, -200.0), (418.8, -725.383, -200.0))  # m [MD]
-    surge_table: tuple[float, float, float] = (-30.0, 60.0, 1.0)  # m: start, stop, step of the table
+        (-837.6, 0.0, -200.0),
+        (418.8, 725.383, -200.0),
+        (418.8, -725.383, -200.0),
+    )  # m [MD]
+    surge_table: tuple[float, float, float] = (
+        -30.0,
+        60.0,
+        1.0,
+    )  # m: start, stop, step of the table
 
 
 @dataclass(frozen=True)

@@ -84,18 +84,43 @@ def _elements(p: SimulatorParams) -> tuple[list[Element], np.ndarray, float, flo
     dm = mu * length / n
     slope = _mode(h, coeffs, 1) / length
     hh = np.linspace(0.0, 1.0, 2001)
-    cum = np.concatenate([[0.0], np.cumsum(0.5 * (_mode(hh[1:], coeffs, 1) ** 2
-                                                   + _mode(hh[:-1], coeffs, 1) ** 2)
-                                            * np.diff(hh))]) / length
+    cum = (
+        np.concatenate(
+            [
+                [0.0],
+                np.cumsum(
+                    0.5
+                    * (_mode(hh[1:], coeffs, 1) ** 2 + _mode(hh[:-1], coeffs, 1) ** 2)
+                    * np.diff(hh)
+                ),
+            ]
+        )
+        / length
+    )
     short_h = np.interp(h, hh, cum)
     elems = [
-        Element(p.platform.mass, np.array([0.0, 0.0, p.platform.cm_z]),
-                np.diag(p.platform.inertia), 0.0, 0.0, np.zeros(3), 0.0)
+        Element(
+            p.platform.mass,
+            np.array([0.0, 0.0, p.platform.cm_z]),
+            np.diag(p.platform.inertia),
+            0.0,
+            0.0,
+            np.zeros(3),
+            0.0,
+        )
     ]
     for k in range(n):
-        elems.append(Element(float(dm[k]), np.array([0.0, 0.0, tw.base_height + h[k] * length]),
-                             np.zeros((3, 3)), float(_mode(h[k : k + 1], coeffs)[0]),
-                             float(slope[k]), np.zeros(3), float(short_h[k])))
+        elems.append(
+            Element(
+                float(dm[k]),
+                np.array([0.0, 0.0, tw.base_height + h[k] * length]),
+                np.zeros((3, 3)),
+                float(_mode(h[k : k + 1], coeffs)[0]),
+                float(slope[k]),
+                np.zeros(3),
+                float(short_h[k]),
+            )
+        )
     # tower top: phi = 1, slope phi'(1)/L, shortening cum[-1]
     top_slope = float(_mode(np.array([1.0]), coeffs, 1)[0] / length)
     top_short = float(cum[-1])
@@ -107,8 +132,11 @@ def _elements(p: SimulatorParams) -> tuple[list[Element], np.ndarray, float, flo
     rotor_inertia = np.diag([j_rotor, 0.5 * j_rotor, 0.5 * j_rotor])
     rna = [
         (r.yaw_bearing_mass, np.zeros(3), np.zeros((3, 3))),
-        (r.nacelle_mass, np.array([r.nacelle_cm[0], 0.0, r.nacelle_cm[1]]),
-         np.diag([0.0, r.nacelle_yaw_inertia, r.nacelle_yaw_inertia])),
+        (
+            r.nacelle_mass,
+            np.array([r.nacelle_cm[0], 0.0, r.nacelle_cm[1]]),
+            np.diag([0.0, r.nacelle_yaw_inertia, r.nacelle_yaw_inertia]),
+        ),
         (rotor_mass, apex_rel, rotor_inertia),
     ]
     for m, rel, inertia in rna:
@@ -142,8 +170,12 @@ def _potential(elems: list[Element], q: np.ndarray, g: float) -> float:
         # local = (undeformed tower point) + modal deflection and shortening + rotated RNA offset
         a = e.slope * eta
         ca, sa = np.cos(a), np.sin(a)
-        rel_rot = np.array([ca * e.rel[0] + sa * e.rel[2], e.rel[1], -sa * e.rel[0] + ca * e.rel[2]])
-        local = e.r0 - e.rel + rel_rot + np.array([e.shape * eta, 0.0, -0.5 * e.shortening * eta**2])
+        rel_rot = np.array(
+            [ca * e.rel[0] + sa * e.rel[2], e.rel[1], -sa * e.rel[0] + ca * e.rel[2]]
+        )
+        local = (
+            e.r0 - e.rel + rel_rot + np.array([e.shape * eta, 0.0, -0.5 * e.shortening * eta**2])
+        )
         v += e.mass * g * (q[2] + (rot @ local)[2])
     return v
 

@@ -45,7 +45,7 @@ class RotorAero:
         self.k_torque = self.k_thrust * self.radius
 
     def loads(self, u_rel: float, omega: float, pitch: float) -> tuple[float, float]:
-        """Thrust (N) and aerodynamic torque (N m) at relative wind, rotor speed (rad/s), pitch (rad)."""
+        """Thrust (N) and aero torque (N m) at relative wind, rotor speed (rad/s), pitch (rad)."""
         u = u_rel if u_rel > 0.5 else 0.5
         lam = omega * self.radius / u
         x = (lam - self.tsr0) / self.dtsr
@@ -55,10 +55,12 @@ class RotorAero:
         i, j = int(x), int(y)
         fx, fy = x - i, y - j
         ct, cq = self.ct, self.cq
-        c_t = ((1 - fx) * ((1 - fy) * ct[i][j] + fy * ct[i][j + 1])
-               + fx * ((1 - fy) * ct[i + 1][j] + fy * ct[i + 1][j + 1]))
-        c_q = ((1 - fx) * ((1 - fy) * cq[i][j] + fy * cq[i][j + 1])
-               + fx * ((1 - fy) * cq[i + 1][j] + fy * cq[i + 1][j + 1]))
+        c_t = (1 - fx) * ((1 - fy) * ct[i][j] + fy * ct[i][j + 1]) + fx * (
+            (1 - fy) * ct[i + 1][j] + fy * ct[i + 1][j + 1]
+        )
+        c_q = (1 - fx) * ((1 - fy) * cq[i][j] + fy * cq[i][j + 1]) + fx * (
+            (1 - fy) * cq[i + 1][j] + fy * cq[i + 1][j + 1]
+        )
         q2 = u * u
         return self.k_thrust * c_t * q2, self.k_torque * c_q * q2
 
@@ -91,8 +93,13 @@ class _LPF2:
         self.x1 = self.x2 = self.y1 = self.y2 = x0
 
     def __call__(self, x: float) -> float:
-        y = (self.b2 * x + self.b1 * self.x1 + self.b0 * self.x2
-             - self.a1 * self.y1 - self.a0 * self.y2) / self.a2
+        y = (
+            self.b2 * x
+            + self.b1 * self.x1
+            + self.b0 * self.x2
+            - self.a1 * self.y1
+            - self.a0 * self.y2
+        ) / self.a2
         self.x2, self.x1 = self.x1, x
         self.y2, self.y1 = self.y1, y
         return y
@@ -127,8 +134,15 @@ class Controller:
         Initial rotor speed (rad/s), hub wind (m/s), pitch (rad) and generator torque (N m).
     """
 
-    def __init__(self, p: SimulatorParams, dt: float, omega0: float, wind0: float,
-                 pitch0: float, torque0: float) -> None:
+    def __init__(
+        self,
+        p: SimulatorParams,
+        dt: float,
+        omega0: float,
+        wind0: float,
+        pitch0: float,
+        torque0: float,
+    ) -> None:
         c: ControllerParams = p.controller
         t = tables()
         self.c = c
@@ -158,7 +172,9 @@ class Controller:
         om = self.speed_f(omega)
         u_est = self.wind_f(wind)
         # --- torque: TSR tracking below rated, constant rated torque above
-        ref = self.ref_f(min(max(c.tsr_opt * u_est / self.radius, c.vs_min_speed), c.vs_rated_speed))
+        ref = self.ref_f(
+            min(max(c.tsr_opt * u_est / self.radius, c.vs_min_speed), c.vs_rated_speed)
+        )
         err = ref - om
         self.i_vs = min(max(self.i_vs + c.vs_ki * err * dt, 0.0), c.vs_rated_torque)
         tq = min(max(c.vs_kp * err + self.i_vs, 0.0), c.vs_rated_torque)

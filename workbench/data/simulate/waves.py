@@ -52,8 +52,16 @@ def jonswap(omega: np.ndarray, hs: float, tp: float, gamma: float) -> np.ndarray
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
         sigma = np.where(w <= wp, 0.07, 0.09)
         r = np.exp(-((w - wp) ** 2) / (2 * sigma**2 * wp**2))
-        s = ((1 - 0.287 * np.log(gamma)) * 5 / 16 * hs**2 * wp**4 * w**-5
-             * np.exp(-1.25 * (w / wp) ** -4) * gamma**r)
+        s = (
+            (1 - 0.287 * np.log(gamma))
+            * 5
+            / 16
+            * hs**2
+            * wp**4
+            * w**-5
+            * np.exp(-1.25 * (w / wp) ** -4)
+            * gamma**r
+        )
     return np.where(w > 0, s, 0.0)
 
 
@@ -63,8 +71,16 @@ def _grid(duration: float, dt: float) -> tuple[int, np.ndarray]:
     return n, omega
 
 
-def wave_components(kind: str, hs: float, tp: float, gamma: float, duration: float, dt: float,
-                    seed: int, cutoff: tuple[float, float]) -> tuple[int, np.ndarray, np.ndarray]:
+def wave_components(
+    kind: str,
+    hs: float,
+    tp: float,
+    gamma: float,
+    duration: float,
+    dt: float,
+    seed: int,
+    cutoff: tuple[float, float],
+) -> tuple[int, np.ndarray, np.ndarray]:
     """Complex amplitudes c_k (eta = Re sum c_k e^{i w_k t}) on the record's FFT grid.
 
     Parameters
@@ -110,7 +126,9 @@ def wave_components(kind: str, hs: float, tp: float, gamma: float, duration: flo
     return n, omega, c
 
 
-def synthesize(omega: np.ndarray, c: np.ndarray, n: int, transfer: np.ndarray | None = None) -> np.ndarray:
+def synthesize(
+    omega: np.ndarray, c: np.ndarray, n: int, transfer: np.ndarray | None = None
+) -> np.ndarray:
     """Time series Re sum_k H(w_k) c_k e^{i w_k t} at t = j dt, j = 0..n-1, by one inverse FFT.
 
     Parameters
@@ -143,6 +161,7 @@ def excitation_transfer(omega: np.ndarray) -> np.ndarray:
     out = np.zeros((omega.size, 6), complex)
     inside = (omega >= w0.min()) & (omega <= w0.max())
     for j in range(6):
-        out[inside, j] = (np.interp(omega[inside], w0, x[:, j].real)
-                          + 1j * np.interp(omega[inside], w0, x[:, j].imag))
+        out[inside, j] = np.interp(omega[inside], w0, x[:, j].real) + 1j * np.interp(
+            omega[inside], w0, x[:, j].imag
+        )
     return out

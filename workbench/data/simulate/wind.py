@@ -10,12 +10,14 @@ the record's frequency grid). The rotor does not feel the hub-point wind: it ave
 over its 242 m disc, which removes most turbulence above a few hundredths of a hertz. The
 rotor-effective wind is the hub-point wind filtered (same phases) by the square root of the
 disc-averaged IEC coherence (IEC 61400-1 Ed. 4, eq. C.16: Coh(r, f) = exp(-12 sqrt((f r/U)^2 +
-(0.12 r/L_c)^2)), L_c = 8.1 Lambda), averaged over pairs of points on the disc — so the two
-signals are fully coherent with each other, an approximation of a full TurbSim field. The standard deviation is a turbulence intensity times the mean,
-or the IEC normal turbulence model sigma_1 = I_ref (0.75 U + 5.6) for a class (A+: 0.18,
-A: 0.16, B: 0.14, C: 0.12). Rotor-averaging, coherence and the lateral/vertical components of a
-full TurbSim field are not modelled (so sway, roll and yaw are driven only by the rotor torque
-reaction and gyroscopic moments). Ramps are linear in time with a small turbulence on top.
+(0.12 r/L_c)^2)), L_c = 8.1 Lambda), averaged over pairs of points on the disc; the two signals
+are then fully coherent with each other, an approximation of a full TurbSim field.
+
+The standard deviation is a turbulence intensity times the mean, or the IEC normal turbulence
+model sigma_1 = I_ref (0.75 U + 5.6) for a class (A+: 0.18, A: 0.16, B: 0.14, C: 0.12). The
+lateral and vertical components of a TurbSim field are not modelled, so sway, roll and yaw are
+driven only by the rotor torque reaction and gyroscopic moments. Ramps are linear in time
+with a small turbulence on top.
 """
 
 from __future__ import annotations
@@ -32,8 +34,10 @@ def turbulence_sigma(mean: float, turbulence: float | str) -> float:
     if isinstance(turbulence, str):
         key = turbulence.strip().upper()
         if key not in IEC_IREF:
-            raise ConfigError(f"unknown IEC turbulence class {turbulence!r}; expected one of "
-                              f"{', '.join(IEC_IREF)} or an intensity in [0, 1).")
+            raise ConfigError(
+                f"unknown IEC turbulence class {turbulence!r}; expected one of "
+                f"{', '.join(IEC_IREF)} or an intensity in [0, 1)."
+            )
         return IEC_IREF[key] * (0.75 * mean + 5.6)
     if not (0 <= float(turbulence) < 1):
         raise ConfigError(f"turbulence intensity must be in [0, 1), got {turbulence!r}.")
@@ -62,8 +66,9 @@ def kaimal(f: np.ndarray, mean: float, sigma: float, hub_height: float = 150.0) 
     return 4 * sigma**2 * (lu / mean) / (1 + 6 * f * lu / mean) ** (5 / 3)
 
 
-def rotor_averaging(f: np.ndarray, mean: float, radius: float, hub_height: float = 150.0,
-                    points: int = 24) -> np.ndarray:
+def rotor_averaging(
+    f: np.ndarray, mean: float, radius: float, hub_height: float = 150.0, points: int = 24
+) -> np.ndarray:
     """Disc-averaged IEC coherence F(f) in [0, 1]: rotor-effective spectrum = F(f) S_u(f).
 
     Parameters
@@ -101,9 +106,17 @@ def rotor_averaging(f: np.ndarray, mean: float, radius: float, hub_height: float
     return np.interp(f, fg, fbar)
 
 
-def hub_wind(kind: str, mean: float, turbulence: float | str, ramp: tuple[float, float] | None,
-             duration: float, dt: float, seed: int, hub_height: float = 150.0,
-             rotor_radius: float | None = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+def hub_wind(
+    kind: str,
+    mean: float,
+    turbulence: float | str,
+    ramp: tuple[float, float] | None,
+    duration: float,
+    dt: float,
+    seed: int,
+    hub_height: float = 150.0,
+    rotor_radius: float | None = None,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Hub-height longitudinal wind speed record.
 
     Parameters
@@ -159,6 +172,7 @@ def hub_wind(kind: str, mean: float, turbulence: float | str, ramp: tuple[float,
     u = np.fft.irfft(c * (n / 2.0), n=n)
     if rotor_radius is None:
         return base + u
-    u_rot = np.fft.irfft(c * np.sqrt(rotor_averaging(f, ref, rotor_radius, hub_height)) * (n / 2.0),
-                         n=n)
+    u_rot = np.fft.irfft(
+        c * np.sqrt(rotor_averaging(f, ref, rotor_radius, hub_height)) * (n / 2.0), n=n
+    )
     return base + u, base + u_rot
