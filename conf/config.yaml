@@ -12,3 +12,7 @@ hydra:
     dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   job:
     chdir: false
+  job_logging:
+    loggers:
+      numexpr:
+        level: WARNING

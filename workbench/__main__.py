@@ -36,7 +36,8 @@ def source_from_cfg(cfg: DictConfig):
     if kind == "openfast":
         if cfg.get("dir") in (None, "???") or OmegaConf.is_missing(cfg, "dir"):
             raise ConfigError("data=openfast needs data.dir=<folder with DLC1.outb, ...>.")
-        cmap = OmegaConf.to_container(cfg.get("channel_map") or {}, resolve=True)
+        cm = cfg.get("channel_map")
+        cmap = OmegaConf.to_container(cm, resolve=True) if isinstance(cm, DictConfig) else cm
         return OpenFASTSource(
             cfg.dir, pattern=cfg.get("pattern", "{dlc}.outb"), channel_map=cmap or None
         )
@@ -56,9 +57,9 @@ def sensors_from_cfg(cfg: DictConfig):
 
 def run(cfg: DictConfig) -> int:
     """Run the default job: load the configured sample and print its statistics."""
-    from rich.console import Console
     from rich.table import Table
 
+    from workbench.cli import console
     from workbench.data import STATES, load_sample
 
     t0 = time.perf_counter()
@@ -69,7 +70,7 @@ def run(cfg: DictConfig) -> int:
         history_s=float(cfg.case.history_s),
     )
     seg = ds.isel(time=ds["in_segment"].values.astype(bool))
-    con = Console()
+    con = console()
     tab = Table(
         title=f"{ds.attrs['sample']} ({ds.attrs['dlc']}, segment {ds.attrs['segment']}, "
         f"{ds.attrs['segment_start_s']:.0f}-{ds.attrs['segment_end_s']:.0f} s) - "

@@ -32,6 +32,14 @@ def exit_on_user_error(func: F) -> F:
     return wrapper  # type: ignore[return-value]
 
 
+def console():
+    """A rich console at least 120 columns wide (tables stay readable when output is piped)."""
+    from rich.console import Console
+
+    con = Console()
+    return con if con.is_terminal and con.width >= 120 else Console(width=max(120, con.width))
+
+
 def find_shared_openfast() -> Path | None:
     """The shared OpenFAST reference runs (DLC1/DLC2 of the paper's turbine), if present.
 

@@ -9,5 +9,4 @@ pattern: "{dlc}.outb" # file name with {dlc}; without .out/.outb, .outb then .ou
 channel_map: {}       # target -> file channel name (or list of names), overrides the aliases,
                       # e.g. {Wind1VelX: RtVAvgxh, TTDspFA: YawBrTDxt, PtfmSurge_dot: []}
                       # ([] for a derivative: take it from the differentiator, not the file)
-# read_openfast's angular_rates ("euler", the default: PtfmRVxi/yi/zi converted exactly to
-# Euler-angle rates; "inertial": used as they are) is not yet a field of OpenFASTSource.
+angular_rates: euler  # PtfmRVxi/yi/zi converted exactly to Euler-angle rates; "inertial": raw

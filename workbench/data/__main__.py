@@ -17,7 +17,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from workbench.cli import exit_on_user_error, find_shared_openfast
+from workbench.cli import console, exit_on_user_error, find_shared_openfast
 from workbench.data import OpenFASTSource, generate_records, get_case, load_record
 from workbench.data.schema import DISPLACEMENTS
 from workbench.reference import paper
@@ -155,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--dlc", nargs="*", help="DLC names (default: all eight)")
     sub.add_parser("periods", help="natural periods of the simulator vs their targets")
     args = ap.parse_args(argv)
-    con = Console()
+    con = console()
     return {"stats": cmd_stats, "generate": cmd_generate, "periods": cmd_periods}[args.cmd](
         args, con
     )

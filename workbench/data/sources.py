@@ -134,11 +134,15 @@ class OpenFASTSource:
         File name pattern with ``{dlc}``; without an extension ``.outb`` then ``.out`` are tried.
     channel_map : mapping, optional
         Target channel -> file channel name(s), overriding the default aliases.
+    angular_rates : {"euler", "inertial"}
+        Roll/pitch/yaw rates from OpenFAST's inertial rotational velocities converted to
+        Euler-angle rates (default), or used as they are.
     """
 
     dir: str | Path
     pattern: str = "{dlc}.outb"
     channel_map: Mapping[str, object] | None = None
+    angular_rates: str = "euler"
     name: str = field(default="openfast", init=False)
 
     def key(self, case: LoadCase) -> dict:

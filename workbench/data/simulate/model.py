@@ -7,7 +7,11 @@ estimation workbench realistic, reproducible data on any machine. What it has:
 * 6-DOF rigid platform + first tower fore-aft mode (:mod:`~.structure`), mass and inertia of
   ElastoDyn, gravity from the exact potential (overhang, tower gravity softening);
 * hydrostatics of WAMIT (.hst) with the buoyancy preload of PtfmVol0; infinite-frequency added
-  mass plus HydroDyn's state-space radiation memory (.ss, 60 states); first-order WAMIT
+  mass plus HydroDyn's state-space radiation memory (.ss, 60 states; its fit is slightly
+  non-passive below ~0.25 rad/s, i.e. negative damping in surge/sway/roll/pitch, so the smallest
+  constant linear damping per DOF that makes Re of the fitted damping non-negative at every
+  frequency is added — :attr:`FOWTModel.passivity_damping`, at most 2 % of the WAMIT peak
+  damping); first-order WAMIT
   excitation (:mod:`~.waves`); HydroDyn's quadratic drag (AddBQuad) on the velocity relative to
   a uniform current (current drag);
 * quasi-static MoorPy catenary mooring, tabulated in surge (:mod:`~.mooring`);
@@ -117,7 +121,9 @@ class FOWTModel:
         self.k_lin = self.s.gravity_stiffness.copy()
         self.k_lin[:6, :6] += self.c_hst + self.k_moor0
         self.k_lin[6, 6] += self.s.tower_stiffness
+        self.passivity_damping = self._passivity_damping()
         self.d_lin = np.zeros((NQ, NQ))
+        self.d_lin[:6, :6] = np.diag(self.passivity_damping)
         self.d_lin[6, 6] = self.s.tower_damping
         self.j_drive = self.p.rna.drivetrain_inertia
         self.j_rotor = self.p.rna.drivetrain_inertia  # direct drive: generator spins with the rotor
@@ -127,10 +133,34 @@ class FOWTModel:
         b[0, 4] = b[4, 0] = self.p.platform.quad_drag_b15
         b[1, 3] = b[3, 1] = -self.p.platform.quad_drag_b15
         self.b_quad = b
+        sdir = self.s.shaft_dir
+        skew = np.array(
+            [[0.0, -sdir[2], sdir[1]], [sdir[2], 0.0, -sdir[0]], [-sdir[1], sdir[0], 0.0]]
+        )
+        self._urel_row = sdir @ self.s.apex_jacobian
+        self._thrust_gen = self.s.apex_jacobian.T @ sdir
+        self._torque_gen = self.s.rna_rot_jacobian.T @ sdir
+        self._gyro_gen = self.s.rna_rot_jacobian.T @ skew @ self.s.rna_rot_jacobian
         self.L, self.G = self._linear_system()
         self._etd: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ linear part
+    def _passivity_damping(self) -> np.ndarray:
+        """Smallest constant damping per DOF making the fitted radiation damping non-negative.
+
+        The radiation force of the state-space model is K(iw) v with K(iw) = C (iwI - A)^-1 B;
+        its damping is -Re K_jj(w). Returns max(0, max_w Re K_jj(w)) on 0.002-6 rad/s.
+        """
+        lam, vec = np.linalg.eig(self.ss_a)
+        left = self.ss_c @ vec
+        right = np.linalg.solve(vec, self.ss_b)
+        w = np.geomspace(2e-3, 6.0, 3000)
+        out = np.zeros(6)
+        for j in range(6):
+            k = (left[j][None, :] * right[:, j][None, :] / (1j * w[:, None] - lam[None, :])).sum(1)
+            out[j] = max(0.0, float(np.max(k.real)))
+        return out
+
     def _linear_system(self) -> tuple[np.ndarray, np.ndarray]:
         n, nr = self.n, self.nr
         minv = np.linalg.inv(self.m_tot)
@@ -172,15 +202,16 @@ class FOWTModel:
     def _rotor_loads(
         self, qd: np.ndarray, omega: float, pitch: float, wind: float, torque_gen: float
     ) -> tuple[np.ndarray, float, float, float]:
-        """Generalised rotor loads (7,), aero torque, thrust and relative wind."""
-        s = self.s
-        v_apex = s.apex_jacobian @ qd
-        u_rel = wind - float(s.shaft_dir @ v_apex)
+        """Generalised rotor loads (7,), aero torque, thrust and relative wind.
+
+        Thrust T along the shaft at the apex, J_apex^T (T s); generator reaction on the nacelle
+        about the shaft, R^T (Q_gen s); gyroscopic reaction -w x H = J Omega (s x w) with the
+        nacelle angular velocity w = R qdot, H = J Omega s (R, J_apex: RNA Jacobians).
+        """
+        u_rel = wind - float(self._urel_row @ qd)
         thrust, q_aero = self.aero.loads(u_rel, omega, pitch)
-        w_nac = s.rna_rot_jacobian @ qd
-        h_rot = self.j_rotor * omega * s.shaft_dir
-        moment = torque_gen * s.shaft_dir - np.cross(w_nac, h_rot)
-        f = s.apex_jacobian.T @ (thrust * s.shaft_dir) + s.rna_rot_jacobian.T @ moment
+        f = thrust * self._thrust_gen + torque_gen * self._torque_gen
+        f += (self.j_rotor * omega) * (self._gyro_gen @ qd)
         return f, q_aero, thrust, u_rel
 
     def residual_loads(

@@ -20,6 +20,7 @@ damps platform pitch (pitch to feather when the nacelle moves downwind).
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -63,6 +64,17 @@ class RotorAero:
         )
         q2 = u * u
         return self.k_thrust * c_t * q2, self.k_torque * c_q * q2
+
+
+def _interp(x: float, xp: list[float], fp: list[float]) -> float:
+    """Scalar linear interpolation clamped at the ends (numpy.interp without array overhead)."""
+    if x <= xp[0]:
+        return fp[0]
+    if x >= xp[-1]:
+        return fp[-1]
+    k = bisect.bisect_right(xp, x) - 1
+    f = (x - xp[k]) / (xp[k + 1] - xp[k])
+    return fp[k] + f * (fp[k + 1] - fp[k])
 
 
 class _LPF1:
@@ -148,11 +160,11 @@ class Controller:
         self.c = c
         self.dt = dt
         self.radius = p.rna.rotor_radius
-        self.gs_angles = t["pc_gs_angles"].values
-        self.gs_kp = t["pc_gs_kp"].values
-        self.gs_ki = t["pc_gs_ki"].values
-        self.ps_ws = t["ps_wind_speeds"].values
-        self.ps_min = t["ps_min_pitch"].values
+        self.gs_angles = t["pc_gs_angles"].values.tolist()
+        self.gs_kp = t["pc_gs_kp"].values.tolist()
+        self.gs_ki = t["pc_gs_ki"].values.tolist()
+        self.ps_ws = t["ps_wind_speeds"].values.tolist()
+        self.ps_min = t["ps_min_pitch"].values.tolist()
         self.speed_f = _LPF2(c.lpf_corner, c.lpf_damping, dt, omega0)
         self.wind_f = _LPF1(c.we_corner, dt, wind0)
         ref0 = min(max(c.tsr_opt * wind0 / self.radius, c.vs_min_speed), c.vs_rated_speed)
@@ -182,9 +194,9 @@ class Controller:
         tq = min(max(tq, self.torque - dmax), self.torque + dmax)
         self.torque = tq
         # --- pitch: gain-scheduled PI with peak shaving and floating feedback
-        kp = float(np.interp(self.pitch_cmd, self.gs_angles, self.gs_kp))
-        ki = float(np.interp(self.pitch_cmd, self.gs_angles, self.gs_ki))
-        pmin = max(c.pc_min_pitch, float(np.interp(u_est, self.ps_ws, self.ps_min)))
+        kp = _interp(self.pitch_cmd, self.gs_angles, self.gs_kp)
+        ki = _interp(self.pitch_cmd, self.gs_angles, self.gs_ki)
+        pmin = max(c.pc_min_pitch, _interp(u_est, self.ps_ws, self.ps_min))
         perr = c.vs_rated_speed - om
         self.i_pc = min(max(self.i_pc + ki * perr * dt, pmin), c.pc_max_pitch)
         cmd = kp * perr + self.i_pc

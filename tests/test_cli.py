@@ -1,0 +1,116 @@
+"""Command-line behaviour: the default job, exit code 2 on bad input, config composition."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from workbench.__main__ import _conf_dir
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def run(args, tmp_path, module="workbench"):
+    env = dict(os.environ, WORKBENCH_EXPERIMENTS_DIR=str(tmp_path / "exp"))
+    return subprocess.run(
+        [sys.executable, "-m", module, *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        timeout=600,
+    )
+
+
+def test_default_job_prints_the_statistics_table(tmp_path):
+    p = run([], tmp_path)
+    assert p.returncode == 0, p.stderr
+    for name in ("PtfmSurge", "RotSpeed_dot", "Wind1VelX", "S5 (DLC2, segment A"):
+        assert name in p.stdout
+
+
+@pytest.mark.parametrize(
+    "args,msg",
+    [
+        (["case.sample=S99"], "unknown sample 'S99'"),
+        (["data=openfast"], "data=openfast needs data.dir"),
+        (["data=openfast", "data.dir=/nonexistent/folder"], "does not exist"),
+        (["sensors.noise=-1"], "sensor noise must be a non-negative number"),
+        (["sensors.layout=[PtfmHeve]"], "unknown state 'PtfmHeve'"),
+    ],
+)
+def test_bad_input_exits_2_with_one_sentence(tmp_path, args, msg):
+    p = run(args, tmp_path)
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    lines = [ln for ln in p.stderr.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and msg in lines[0], p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_data_cli_bad_openfast_dir_exits_2(tmp_path):
+    p = run(
+        ["stats", "--dlc", "DLC1", "--openfast-dir", str(tmp_path / "none")],
+        tmp_path,
+        module="workbench.data",
+    )
+    assert p.returncode == 2 and "does not exist" in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.shared
+def test_stats_command_prints_both_comparisons(tmp_path, shared_openfast):
+    p = run(["stats", "--openfast-dir", str(shared_openfast)], tmp_path, module="workbench.data")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.count("paper's Table 2") == 2 and p.stdout.count("OpenFAST v5") == 2
+    for ch in (
+        "PtfmSurge",
+        "PtfmSway",
+        "PtfmHeave",
+        "PtfmRoll",
+        "PtfmPitch",
+        "PtfmYaw",
+        "TTDspFA",
+        "RotSpeed",
+    ):
+        assert p.stdout.count(ch) >= 4, ch
+
+
+def test_periods_command(tmp_path):
+    p = run(["periods"], tmp_path, module="workbench.data")
+    assert p.returncode == 0 and p.stdout.count("yes") == 7, p.stdout
+
+
+GROUPS = {
+    g: sorted(f.stem for f in (Path(_conf_dir()) / g).glob("*.yaml"))
+    for g in ("data", "case", "sensors")
+}
+
+
+@pytest.mark.parametrize("group,option", [(g, o) for g, opts in GROUPS.items() for o in opts])
+def test_every_config_composes(group, option):
+    with initialize_config_dir(config_dir=_conf_dir(), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"{group}={option}"])
+    assert cfg[group] is not None
+
+
+@pytest.mark.slow
+def test_wheel_packages_the_configs(tmp_path):
+    p = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path), str(REPO)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert p.returncode == 0, p.stderr
+    wheel = next(tmp_path.glob("workbench-*.whl"))
+    names = zipfile.ZipFile(wheel).namelist()
+    assert "workbench/conf/config.yaml" in names
+    assert "workbench/conf/data/builtin.yaml" in names
+    assert "workbench/data/simulate/iea15_volturnus_tables.nc" in names
+    assert "workbench/data/dlc_matrix.csv" in names
+    assert "workbench/reference/paper.json" in names
