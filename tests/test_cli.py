@@ -12,6 +12,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from workbench.__main__ import _conf_dir
+from workbench.data.schema import DISPLACEMENTS
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -67,16 +68,7 @@ def test_stats_command_prints_both_comparisons(tmp_path, shared_openfast):
     p = run(["stats", "--openfast-dir", str(shared_openfast)], tmp_path, module="workbench.data")
     assert p.returncode == 0, p.stderr
     assert p.stdout.count("paper's Table 2") == 2 and p.stdout.count("OpenFAST v5") == 2
-    for ch in (
-        "PtfmSurge",
-        "PtfmSway",
-        "PtfmHeave",
-        "PtfmRoll",
-        "PtfmPitch",
-        "PtfmYaw",
-        "TTDspFA",
-        "RotSpeed",
-    ):
+    for ch in DISPLACEMENTS:
         assert p.stdout.count(ch) >= 4, ch
 
 

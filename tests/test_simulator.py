@@ -11,22 +11,13 @@ from scipy.signal import find_peaks
 from workbench.data import get_case, load_record
 from workbench.data.cases import LoadCase, iec_jonswap_gamma
 from workbench.data.simulate import SimulationOptions, SimulatorParams
+from workbench.data.simulate.params import NATURAL_PERIOD_TARGETS
 from workbench.data.simulate.waves import jonswap, synthesize, wave_components
 from workbench.data.simulate.wind import hub_wind, kaimal, turbulence_sigma
 from workbench.data.sources import _model
 from workbench.errors import ConfigError
 
-# iea15_volturnus.md: surge/sway 135-143 s, heave 20.4 s +-5 %, roll/pitch 27.8-28.1 s +-5 %,
-# yaw 88-91 s, tower 0.53 Hz +-10 %. Ranges given without a tolerance (surge, sway, yaw) get 1 %
-# slack for the rounding of the published figures.
-TARGETS = {
-    "surge": (135.0 * 0.99, 143.0 * 1.01),
-    "sway": (135.0 * 0.99, 143.0 * 1.01),
-    "heave": (20.4 * 0.95, 20.4 * 1.05),
-    "roll": (27.8 * 0.95, 28.1 * 1.05),
-    "pitch": (27.8 * 0.95, 28.1 * 1.05),
-    "yaw": (88.0 * 0.99, 91.0 * 1.01),
-}
+TARGETS = {k: v for k, v in NATURAL_PERIOD_TARGETS.items() if k != "tower"}
 
 
 @pytest.fixture(scope="module")
@@ -170,3 +161,16 @@ def test_steady_operating_point_is_of_the_order_of_openfast(model):
     assert 2.0 < np.rad2deg(st["q"][4]) < 8.0
     assert 0.15 < st["q"][6] < 0.7
     assert 6.0 < st["omega"] * 30 / np.pi < 7.6
+
+
+@pytest.mark.parametrize("dt", [0.0, -0.025, float("nan")])
+def test_non_positive_time_step_is_rejected(dt):
+    with pytest.raises(ConfigError, match="time step dt must be positive"):
+        SimulationOptions(dt=dt)
+
+
+def test_records_need_the_40_hz_step():
+    from workbench.data.simulate import simulate_record
+
+    with pytest.raises(ConfigError, match="must be 0.025 s"):
+        simulate_record(get_case("DLC1"), options=SimulationOptions(dt=0.05))

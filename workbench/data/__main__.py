@@ -20,19 +20,8 @@ from rich.table import Table
 from workbench.cli import console, exit_on_user_error, find_shared_openfast
 from workbench.data import OpenFASTSource, generate_records, get_case, load_record
 from workbench.data.schema import DISPLACEMENTS
+from workbench.data.simulate.params import NATURAL_PERIOD_TARGETS as PERIOD_TARGETS
 from workbench.reference import paper
-
-#: Natural-period targets of the spec (iea15_volturnus.md), s; tower as frequency in Hz.
-#: Ranges without a stated tolerance (surge, sway, yaw) get 1 % slack for rounding.
-PERIOD_TARGETS = {
-    "surge": (135.0 * 0.99, 143.0 * 1.01),
-    "sway": (135.0 * 0.99, 143.0 * 1.01),
-    "heave": (20.4 * 0.95, 20.4 * 1.05),
-    "roll": (27.8 * 0.95, 28.1 * 1.05),
-    "pitch": (27.8 * 0.95, 28.1 * 1.05),
-    "yaw": (88.0 * 0.99, 91.0 * 1.01),
-    "tower": (1 / (0.53 * 1.1), 1 / (0.53 * 0.9)),
-}
 
 
 def _stats(ds, t_min: float) -> dict[str, tuple[float, float]]:

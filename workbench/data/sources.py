@@ -7,6 +7,7 @@ cuts the sample's segment.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from functools import cache
@@ -18,6 +19,8 @@ from workbench import __version__
 from workbench.data.cache import cached_dataset
 from workbench.data.cases import LoadCase
 from workbench.errors import DataError
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -77,6 +80,11 @@ class BuiltinSource:
         case = self._case(case)
 
         def build() -> xr.Dataset:
+            log.info(
+                "simulating %s (%.0f s at 40 Hz) with the built-in simulator",
+                case.dlc,
+                case.duration,
+            )
             ds = simulate_record(
                 case, self._params(), self._options(), model=_model(self._params())
             )

@@ -15,9 +15,10 @@ import numpy as np
 import xarray as xr
 
 from workbench.data.cases import LoadCase
-from workbench.data.schema import DISPLACEMENTS, make_record
+from workbench.data.schema import DISPLACEMENTS, DT, make_record
 from workbench.data.simulate.model import FOWTModel, SimulationOptions
 from workbench.data.simulate.params import SimulatorParams
+from workbench.errors import ConfigError
 
 __all__ = [
     "FOWTModel",
@@ -76,6 +77,11 @@ def simulate_record(
         states come from the model's own state (exact), not from differencing.
     """
     o = options or SimulationOptions()
+    if abs(o.dt - DT) > 1e-12:
+        raise ConfigError(
+            f"records are sampled at 40 Hz: the simulation step must be {DT} s, "
+            f"got {o.dt!r} s (use FOWTModel.simulate for other steps)."
+        )
     m = model or FOWTModel(params)
     r = m.simulate(case, o)
     q, qd = r["q"], r["qd"]

@@ -86,6 +86,14 @@ class SimulationOptions:
     ramp_s: float = 100.0
     dt: float = 0.025
 
+    def __post_init__(self) -> None:
+        if not (self.dt > 0 and math.isfinite(self.dt)):
+            raise ConfigError(f"the simulation time step dt must be positive, got {self.dt!r} s.")
+        if not (self.ramp_s >= 0):
+            raise ConfigError(f"ramp_s must be non-negative, got {self.ramp_s!r} s.")
+        if self.initial not in ("equilibrium", "rest"):
+            raise ConfigError(f"initial must be 'equilibrium' or 'rest', got {self.initial!r}.")
+
 
 class FOWTModel:
     """Assembled simulator for one parameter set (see module docstring).

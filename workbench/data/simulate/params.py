@@ -166,6 +166,20 @@ class SimulatorParams:
         return asdict(self)
 
 
+#: Natural-period targets of the spec (iea15_volturnus.md "Targets"), seconds: surge/sway
+#: 135-143 s, heave 20.4 s +-5 %, roll/pitch 27.8-28.1 s +-5 %, yaw 88-91 s, tower 0.53 Hz +-10 %.
+#: Ranges given without a tolerance (surge, sway, yaw) get 1 % slack for rounding.
+NATURAL_PERIOD_TARGETS: dict[str, tuple[float, float]] = {
+    "surge": (135.0 * 0.99, 143.0 * 1.01),
+    "sway": (135.0 * 0.99, 143.0 * 1.01),
+    "heave": (20.4 * 0.95, 20.4 * 1.05),
+    "roll": (27.8 * 0.95, 28.1 * 1.05),
+    "pitch": (27.8 * 0.95, 28.1 * 1.05),
+    "yaw": (88.0 * 0.99, 91.0 * 1.01),
+    "tower": (1 / (0.53 * 1.1), 1 / (0.53 * 0.9)),
+}
+
+
 def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
     """Body-to-inertial rotation R = Rz(psi) Ry(theta) Rx(phi) (roll, pitch, yaw in rad)."""
     cf, sf = np.cos(phi), np.sin(phi)
