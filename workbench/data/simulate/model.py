@@ -347,8 +347,6 @@ class FOWTModel:
             effective minus the apex velocity), m/s; ``wave`` (m).
         """
         o = options or SimulationOptions()
-        if o.initial not in ("equilibrium", "rest"):
-            raise ConfigError(f"initial must be 'equilibrium' or 'rest', got {o.initial!r}.")
         h = o.dt
         n, omega_grid, c = wave_components(
             case.wave if o.waves else "still",
