@@ -1,0 +1,57 @@
+"""Argument checks shared by the identification routines (one clear sentence each)."""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+from workbench.errors import ConfigError, DataError
+
+
+def as_snapshots(x: object, name: str = "snapshots", min_cols: int = 2) -> np.ndarray:
+    """A finite 2-D float array with snapshots as columns, shape (n, N)."""
+    a = np.asarray(x, dtype=float)
+    if a.ndim != 2:
+        raise DataError(f"{name} must be a 2-D array (states x snapshots), got shape {a.shape}.")
+    if a.shape[1] < min_cols:
+        raise DataError(f"{name} has {a.shape[1]} snapshot(s); at least {min_cols} are needed.")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        i, j = (int(v[0]) for v in np.nonzero(bad))
+        raise DataError(
+            f"{name} has {int(bad.sum())} non-finite value(s), the first at row {i}, "
+            f"snapshot {j}; expected finite numbers."
+        )
+    return a
+
+
+def check_rank(rank: object, n: int, what: str = "state") -> int | float:
+    """An integer rank in [1, n] or an energy fraction in (0, 1)."""
+    if isinstance(rank, bool):
+        raise ConfigError(f"rank must be an integer or an energy fraction in (0, 1), got {rank!r}.")
+    if isinstance(rank, numbers.Integral):
+        r = int(rank)
+        if r < 1:
+            raise ConfigError(f"rank must be at least 1, got {r}.")
+        if r > n:
+            raise ConfigError(
+                f"rank {r} is larger than the {what} dimension {n}; expected 1 <= rank <= {n}."
+            )
+        return r
+    if isinstance(rank, numbers.Real) and 0 < float(rank) < 1:
+        return float(rank)
+    raise ConfigError(
+        f"rank must be an integer >= 1 or an energy fraction in (0, 1), got {rank!r}."
+    )
+
+
+def check_dt(dt: object) -> float:
+    """A positive, finite sampling interval."""
+    try:
+        v = float(dt)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ConfigError(f"dt must be a positive number of seconds, got {dt!r}.") from None
+    if not (v > 0 and np.isfinite(v)):
+        raise ConfigError(f"dt must be a positive number of seconds, got {dt!r}.")
+    return v

@@ -1,0 +1,279 @@
+"""DMD with control: identification of x_{k+1} = A x_k + B u_k (method.md §4).
+
+Two estimators on Omega = [X; U] ((n+m) x (N-1)) and X' = [x_2 .. x_N]:
+
+* ``"ls"`` — least squares [A_ls B_ls] = X' Omega^+ (minimum-norm ``numpy.linalg.lstsq``), or
+  ridge X' Omega^T (Omega Omega^T + mu I)^-1; for r < n projected onto the r leading left
+  singular vectors U^ of X': A = U^ U^T A_ls U^ U^T, B = U^ U^T B_ls (A~ = U^T A_ls U^,
+  B~ = U^T B_ls).
+* ``"proctor"`` — DMDc of Proctor, Brunton & Kutz (2016), as PyDMD's ``DMDc``: Omega = U~ S~ V~*
+  truncated to p (default n + m), U~ = [U~1; U~2]; X' = U^ S^ V^* truncated to r;
+  A~ = U^* X' V~ S~^-1 U~1* U^, B~ = U^* X' V~ S~^-1 U~2*; full-state lift A = U^ A~ U^*,
+  B = U^ B~ (a rank-r operator consistent with z = U^* x).
+
+An input that is constant over the record (e.g. steady wind) makes Omega rank deficient: it is
+detected (spread below ``const_tol`` of its magnitude), dropped from the regression, and its
+column of B (and B~) set to zero; ``DMDcModel.dropped`` records it. Multi-step prediction from
+any initial state with any future input (:func:`predict`) and the one-step residuals
+(:func:`residuals`) fill PyDMD's gaps (its ``reconstructed_data`` cannot forecast from a new
+state or with new inputs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from workbench.errors import ConfigError, DataError
+from workbench.models._checks import as_snapshots, check_dt, check_rank
+
+METHODS = ("ls", "proctor")
+
+
+@dataclass(frozen=True)
+class DMDcModel:
+    """An identified linear model x_{k+1} = A x_k + B u_k.
+
+    Attributes
+    ----------
+    A : numpy.ndarray
+        (n, n) full-state transition matrix (rank r).
+    B : numpy.ndarray
+        (n, m) input matrix (zero columns for dropped inputs).
+    A_tilde, B_tilde : numpy.ndarray
+        Reduced operators in the coordinates z = U_hat^T x, (r, r) and (r, m).
+    U_hat : numpy.ndarray
+        (n, r) orthonormal basis (leading left singular vectors of X').
+    rank : int
+        r.
+    method : str
+        ``"ls"`` or ``"proctor"``.
+    p : int
+        Truncation of Omega (Proctor) or its numerical rank (least squares).
+    ridge : float
+        Ridge parameter mu (least squares).
+    dropped : numpy.ndarray
+        (m,) bool, inputs dropped as constant.
+    cond_omega : float
+        Condition number of the Omega actually regressed on.
+    sigma_omega, sigma_xp : numpy.ndarray
+        Singular values of Omega and of X'.
+    dt : float
+        Sampling interval, s.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    A_tilde: np.ndarray
+    B_tilde: np.ndarray
+    U_hat: np.ndarray
+    rank: int
+    method: str
+    p: int
+    ridge: float
+    dropped: np.ndarray
+    cond_omega: float
+    sigma_omega: np.ndarray
+    sigma_xp: np.ndarray
+    dt: float
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return self.A.shape[0]
+
+    @property
+    def m(self) -> int:
+        """Input dimension."""
+        return self.B.shape[1]
+
+
+def constant_inputs(u: np.ndarray, const_tol: float = 1e-9) -> np.ndarray:
+    """Flag input rows whose spread is below ``const_tol`` times their magnitude (at least 1)."""
+    u = np.atleast_2d(u)
+    if u.shape[1] == 0:
+        return np.zeros(u.shape[0], bool)
+    spread = u.max(axis=1) - u.min(axis=1)
+    scale = np.maximum(1.0, np.abs(u).max(axis=1))
+    return spread <= const_tol * scale
+
+
+def _check_inputs(x: np.ndarray, u: object) -> np.ndarray:
+    ua = np.asarray(u, dtype=float)
+    if ua.ndim == 1:
+        ua = ua[None, :]
+    if ua.ndim != 2:
+        raise DataError(f"inputs must be a 2-D array (inputs x snapshots), got shape {ua.shape}.")
+    if ua.shape[1] not in (x.shape[1] - 1, x.shape[1]):
+        raise DataError(
+            f"inputs have {ua.shape[1]} columns for {x.shape[1]} snapshots; expected "
+            f"{x.shape[1] - 1} (u_1..u_(N-1)) or {x.shape[1]}."
+        )
+    ua = ua[:, : x.shape[1] - 1]
+    if not np.all(np.isfinite(ua)):
+        raise DataError("inputs contain non-finite values; expected finite numbers.")
+    return ua
+
+
+def _basis(xp: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray]:
+    uu, s, _ = np.linalg.svd(xp, full_matrices=False)
+    return uu[:, :r], s
+
+
+def fit_dmdc(
+    snapshots: np.ndarray,
+    inputs: np.ndarray,
+    *,
+    rank: int | float,
+    dt: float,
+    method: str = "ls",
+    ridge: float = 0.0,
+    p: int | None = None,
+    const_tol: float = 1e-9,
+) -> DMDcModel:
+    """Identify (A, B) from a record (method.md §4).
+
+    Parameters
+    ----------
+    snapshots : numpy.ndarray
+        (n, N) states x_1 .. x_N as columns.
+    inputs : numpy.ndarray
+        (m, N-1) inputs u_1 .. u_(N-1) (an (m, N) array is accepted; its last column is unused).
+    rank : int or float
+        r in [1, n], or an energy fraction in (0, 1) of the singular values of X'.
+    dt : float
+        Sampling interval, s (recorded; the model is discrete).
+    method : {"ls", "proctor"}
+        Estimator (module docstring).
+    ridge : float
+        Ridge parameter mu >= 0 (``"ls"`` only).
+    p : int, optional
+        Truncation of Omega for ``"proctor"`` (default n + m, i.e. none); must be >= rank.
+    const_tol : float
+        Relative spread below which an input counts as constant and is dropped.
+
+    Returns
+    -------
+    DMDcModel
+
+    Raises
+    ------
+    ConfigError
+        Unknown method, bad rank/ridge/p.
+    DataError
+        Non-finite data, shape mismatch, too few snapshots for the regression.
+    """
+    if method not in METHODS:
+        raise ConfigError(f"unknown DMDc method {method!r}; expected one of {', '.join(METHODS)}.")
+    x = as_snapshots(snapshots, min_cols=3)
+    dt = check_dt(dt)
+    u = _check_inputs(x, inputs)
+    n, m = x.shape[0], u.shape[0]
+    if not (ridge >= 0 and np.isfinite(ridge)):
+        raise ConfigError(f"ridge must be a non-negative number, got {ridge!r}.")
+    xk, xp = x[:, :-1], x[:, 1:]
+    dropped = constant_inputs(u, const_tol)
+    keep = ~dropped
+    omega = np.vstack([xk, u[keep]])
+    q = omega.shape[0]
+    if xk.shape[1] < q:
+        raise DataError(
+            f"{xk.shape[1]} snapshot pairs cannot identify {q} regressors "
+            f"({n} states + {int(keep.sum())} inputs); use a longer window."
+        )
+    r_req = check_rank(rank, n)
+    sig_xp = np.linalg.svd(xp, compute_uv=False)
+    if isinstance(r_req, float):
+        energy = np.cumsum(sig_xp**2) / np.sum(sig_xp**2)
+        r = int(min(np.searchsorted(energy, r_req) + 1, n))
+    else:
+        r = r_req
+    u_hat, _ = _basis(xp, r)
+    u_o, s_o, vt_o = np.linalg.svd(omega, full_matrices=False)
+    cond = float(s_o[0] / s_o[-1]) if s_o[-1] > 0 else float("inf")
+    b_full = np.zeros((n, m))
+    bt_full = np.zeros((r, m))
+    if method == "ls":
+        if ridge > 0:
+            g = omega @ omega.T + ridge * np.eye(q)
+            theta = np.linalg.solve(g, omega @ xp.T).T
+        else:
+            theta = np.linalg.lstsq(omega.T, xp.T, rcond=None)[0].T
+        a_ls, b_ls = theta[:, :n], theta[:, n:]
+        a_t = u_hat.T @ a_ls @ u_hat
+        b_t = u_hat.T @ b_ls
+        p_used = int(np.sum(s_o > s_o[0] * max(omega.shape) * np.finfo(float).eps))
+    else:
+        if ridge:
+            raise ConfigError("ridge applies to method 'ls' only.")
+        p_used = q if p is None else int(p)
+        if not (r <= p_used <= q):
+            raise ConfigError(f"p = {p_used} must be between the rank {r} and n + m = {q}.")
+        ut, st, vt = u_o[:, :p_used], s_o[:p_used], vt_o[:p_used]
+        if st[-1] <= 0:
+            raise DataError(
+                "the regressor matrix Omega is rank deficient at the requested p; "
+                "lower p or drop constant inputs."
+            )
+        core = u_hat.T @ xp @ (vt.T / st)
+        a_t = core @ ut[:n].T @ u_hat
+        b_t = core @ ut[n:].T
+    bt_full[:, keep] = b_t
+    b_full[:, keep] = u_hat @ b_t
+    return DMDcModel(
+        A=u_hat @ a_t @ u_hat.T,
+        B=b_full,
+        A_tilde=a_t,
+        B_tilde=bt_full,
+        U_hat=u_hat,
+        rank=r,
+        method=method,
+        p=p_used,
+        ridge=float(ridge),
+        dropped=dropped,
+        cond_omega=cond,
+        sigma_omega=s_o,
+        sigma_xp=sig_xp,
+        dt=dt,
+    )
+
+
+def predict(model: DMDcModel, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    """Free-run forecast x_{k+1} = A x_k + B u_k from any initial state with any inputs.
+
+    Parameters
+    ----------
+    model : DMDcModel
+        Identified model.
+    x0 : numpy.ndarray
+        (n,) initial state.
+    inputs : numpy.ndarray
+        (m, K) future inputs u_0 .. u_(K-1).
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, K + 1): x_0 .. x_K.
+    """
+    x0 = np.asarray(x0, float).ravel()
+    if x0.size != model.n:
+        raise DataError(f"x0 has {x0.size} entries; the model has {model.n} states.")
+    u = np.asarray(inputs, float)
+    if u.ndim == 1:
+        u = u[None, :]
+    if u.shape[0] != model.m:
+        raise DataError(f"inputs have {u.shape[0]} rows; the model has {model.m} inputs.")
+    out = np.empty((model.n, u.shape[1] + 1))
+    out[:, 0] = x0
+    bu = model.B @ u
+    for k in range(u.shape[1]):
+        out[:, k + 1] = model.A @ out[:, k] + bu[:, k]
+    return out
+
+
+def residuals(model: DMDcModel, snapshots: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    """One-step residuals r_k = x_{k+1} - (A x_k + B u_k), shape (n, N - 1)."""
+    x = as_snapshots(snapshots)
+    u = _check_inputs(x, inputs)
+    return x[:, 1:] - (model.A @ x[:, :-1] + model.B @ u)

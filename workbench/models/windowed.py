@@ -1,0 +1,508 @@
+"""Windowed DMD with control (W-DMD, method.md §5): a sequence of models (A_k, B_k).
+
+A window holds L snapshots (L - 1 pairs) and ends at snapshot index e; the model identified on
+it may be used from step e + 1 on, so the prior x^-_k = A x^_{k-1} + B u_{k-1} at step k uses a
+model whose window ends at k - 1 or earlier (causal; the "DMD prior" has never seen y_k).
+Windows may reach back before an analysis segment into the record's history.
+
+**Fast and exact.** All windows are identified at once with batched linear algebra on strided
+views of the record (no incremental updates, so no error accumulates along the record):
+
+* the regression [A_ls B_ls] = X' Omega^+ by the *corrected semi-normal equations* (Bjorck
+  1987): with the diagonally scaled Gram matrix G = D Omega Omega^T D, theta_0 = X' Omega^T D
+  G^-1 D, then, where the Cholesky pivots of G show cond(Omega) of order 100 or more, one
+  refinement step theta += (X' - theta Omega) Omega^T D G^-1 D. One batched
+  Cholesky/inverse of the (n+m) x (n+m) Gram matrices and a few batched products replace a
+  per-window SVD; the refinement makes the result as accurate as a QR/SVD solve for
+  cond(Omega) up to about 1e6 (tests: agreement with per-window ``numpy.linalg.lstsq`` to
+  1e-8 where cond(Omega) <= 1e4);
+* windows whose scaled Gram matrix is not safely positive definite (Cholesky pivot ratio above
+  ``1e5``, i.e. cond(Omega) of order 1e5 and more — e.g. clean-state windows, where the 16
+  smooth channels are nearly collinear over 2.5 s) take the exact minimum-norm SVD path
+  (``lstsq``'s cutoff), slower but as a per-window ``lstsq``;
+* the basis U^ (leading left singular vectors of X') from the eigenvectors of X' X'^T;
+* with the default p = n + m, Proctor's DMDc equals the projected least squares
+  (U^* X' V~ S~^-1 U~^* = U^* X' Omega^+), so both methods share that path; a truncated p < n + m
+  uses a per-window SVD of Omega;
+* chunks of windows run on a thread pool (numpy's LAPACK calls release the GIL).
+
+Windows in which an input is constant are grouped and solved without that input (its B column
+is zero, recorded in ``dropped``).
+
+Refresh policies: ``every`` (the paper's: a new model every step), ``every_n`` (every n steps),
+``threshold`` (only when the filter's forecast-error test fires; the filter calls
+:meth:`WindowedDMDc.identify` at those steps).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+from workbench.errors import ConfigError, DataError
+from workbench.models._checks import as_snapshots, check_dt, check_rank
+from workbench.models.dmdc import METHODS, DMDcModel, _check_inputs
+
+REFRESH = ("every", "every_n", "threshold")
+SOURCES = ("measurement", "estimate", "truth")
+
+
+@dataclass(frozen=True)
+class WindowConfig:
+    """Settings of the windowed identification.
+
+    Parameters
+    ----------
+    length : int
+        Window length L in snapshots (L - 1 snapshot pairs); default 100 (2.5 s at 40 Hz).
+    step : int
+        Spacing of consecutive windows, snapshots (default 1).
+    rank : int
+        Model rank r (fixed; default 6, the paper's).
+    method : {"ls", "proctor"}
+        Estimator (:mod:`workbench.models.dmdc`).
+    ridge : float
+        Ridge parameter for ``"ls"``.
+    p : int, optional
+        Truncation of Omega for ``"proctor"`` (default n + m).
+    refresh : {"every", "every_n", "threshold"}
+        When a new model replaces the one in force.
+    every_n : int
+        Refresh interval for ``"every_n"``, steps.
+    source : {"measurement", "estimate", "truth"}
+        What the windows are built from (recorded with every result; ``truth`` is the paper's
+        optimistic protocol).
+    const_tol : float
+        Relative spread below which an input counts as constant in a window.
+    """
+
+    length: int = 100
+    step: int = 1
+    rank: int = 6
+    method: str = "ls"
+    ridge: float = 0.0
+    p: int | None = None
+    refresh: str = "every"
+    every_n: int = 40
+    source: str = "measurement"
+    const_tol: float = 1e-9
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ConfigError(
+                f"unknown DMDc method {self.method!r}; expected one of {', '.join(METHODS)}."
+            )
+        if self.refresh not in REFRESH:
+            raise ConfigError(
+                f"unknown refresh policy {self.refresh!r}; expected one of {', '.join(REFRESH)}."
+            )
+        if self.source not in SOURCES:
+            raise ConfigError(
+                f"unknown identification source {self.source!r}; expected one of "
+                f"{', '.join(SOURCES)}."
+            )
+        if (
+            not isinstance(self.rank, int | np.integer)
+            or isinstance(self.rank, bool)
+            or self.rank < 1
+        ):
+            raise ConfigError(f"the W-DMD rank must be an integer >= 1, got {self.rank!r}.")
+        if not isinstance(self.length, int | np.integer) or self.length <= self.rank:
+            raise ConfigError(
+                f"the window length ({self.length!r} snapshots) must be an integer "
+                f"larger than the rank ({self.rank})."
+            )
+        if self.step < 1 or self.every_n < 1:
+            raise ConfigError("step and every_n must be positive integers.")
+        if not (self.ridge >= 0):
+            raise ConfigError(f"ridge must be non-negative, got {self.ridge!r}.")
+
+    def to_dict(self) -> dict:
+        """Plain-dict form (provenance)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class WindowedModels:
+    """Models of a set of windows (first axis: window).
+
+    Attributes
+    ----------
+    ends : numpy.ndarray
+        (K,) index of each window's last snapshot.
+    A, B : numpy.ndarray
+        (K, n, n) and (K, n, m) full-state models.
+    A_tilde, B_tilde, U_hat : numpy.ndarray
+        (K, r, r), (K, r, m), (K, n, r) reduced operators and bases.
+    dropped : numpy.ndarray
+        (K, m) inputs dropped as constant.
+    cond_omega : numpy.ndarray
+        (K,) NaN where the fast path was safe (cond(Omega) below ~1e5; exact values from
+        :meth:`WindowedDMDc.condition`), inf where the window took the SVD path (or the
+        condition number itself for truncated Proctor).
+    sigma_gap : numpy.ndarray
+        (K,) sigma_r / sigma_(r+1) of X' (near 1: the rank-r subspace is ill defined).
+    config : WindowConfig
+    dt : float
+    """
+
+    ends: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    A_tilde: np.ndarray
+    B_tilde: np.ndarray
+    U_hat: np.ndarray
+    dropped: np.ndarray
+    cond_omega: np.ndarray
+    sigma_gap: np.ndarray
+    config: WindowConfig
+    dt: float
+
+    def __len__(self) -> int:
+        return int(self.ends.size)
+
+    def model(self, i: int) -> DMDcModel:
+        """The i-th window's model as a :class:`DMDcModel` (singular values not kept)."""
+        return DMDcModel(
+            A=self.A[i],
+            B=self.B[i],
+            A_tilde=self.A_tilde[i],
+            B_tilde=self.B_tilde[i],
+            U_hat=self.U_hat[i],
+            rank=self.config.rank,
+            method=self.config.method,
+            p=self.config.p or 0,
+            ridge=self.config.ridge,
+            dropped=self.dropped[i],
+            cond_omega=float(self.cond_omega[i]),
+            sigma_omega=np.array([]),
+            sigma_xp=np.array([]),
+            dt=self.dt,
+        )
+
+
+_PIVOT_RATIO = 1e5  # Cholesky pivot ratio above which a window takes the SVD path
+_REFINE_RATIO = 30.0  # pivot ratio above which the semi-normal solution is refined once
+
+
+def _lower_inverse(chol: np.ndarray) -> np.ndarray:
+    """Inverse of a stack of lower-triangular matrices by vectorised forward substitution."""
+    k, q, _ = chol.shape
+    inv = np.zeros_like(chol)
+    diag = np.einsum("kii->ki", chol)
+    for i in range(q):
+        row = -np.einsum("kj,kjl->kl", chol[:, i, :i], inv[:, :i, :]) if i else inv[:, 0, :]
+        row[:, i] += 1.0
+        inv[:, i, :] = row / diag[:, i : i + 1]
+    return inv
+
+
+def _theta_svd(omega: np.ndarray, xp: np.ndarray, ridge: float) -> np.ndarray:
+    """Exact minimum-norm (or ridge) X' Omega^+ per window via the SVD: (K, n, q)."""
+    uo, so, vto = np.linalg.svd(omega, full_matrices=False)
+    if ridge > 0:
+        filt = so / (so**2 + ridge)
+    else:  # numpy.linalg.lstsq's cutoff: eps * max(M, N) * sigma_max
+        cut = np.finfo(float).eps * max(omega.shape[1:]) * so[:, :1]
+        filt = np.where(so > cut, 1.0 / np.where(so > cut, so, 1.0), 0.0)
+    return ((xp @ vto.transpose(0, 2, 1)) * filt[:, None, :]) @ uo.transpose(0, 2, 1)
+
+
+def _theta_csne(omega: np.ndarray, xp: np.ndarray, ridge: float) -> tuple[np.ndarray, np.ndarray]:
+    """X' Omega^+ by corrected semi-normal equations; returns theta and a per-window ok mask."""
+    ot = omega.transpose(0, 2, 1)
+    g = omega @ ot
+    q = g.shape[1]
+    if ridge > 0:
+        g = g + ridge * np.eye(q)
+    d = 1.0 / np.sqrt(np.maximum(np.einsum("kii->ki", g), np.finfo(float).tiny))
+    gs = g * d[:, :, None] * d[:, None, :]
+    try:
+        chol = np.linalg.cholesky(gs)
+        ok = np.ones(g.shape[0], bool)
+    except np.linalg.LinAlgError:
+        ok = np.zeros(g.shape[0], bool)
+        chol = np.zeros_like(gs)
+        for i in range(g.shape[0]):
+            try:
+                chol[i] = np.linalg.cholesky(gs[i])
+                ok[i] = True
+            except np.linalg.LinAlgError:
+                chol[i] = np.eye(q)
+    piv = np.einsum("kii->ki", chol)
+    ok &= piv.min(axis=1) * _PIVOT_RATIO > piv.max(axis=1)
+    if not ok.all():
+        chol = np.where(ok[:, None, None], chol, np.eye(q))
+    linv = _lower_inverse(chol)
+    gs_inv = linv.transpose(0, 2, 1) @ linv  # G_s^-1 = L^-T L^-1
+    ginv = gs_inv * d[:, :, None] * d[:, None, :]  # (D G_s D)^-1 scaled back: G^-1
+    theta = (xp @ ot) @ ginv
+    # One correction step (error ~ (cond^2 eps)^2 + cond eps) where the semi-normal solution
+    # alone could lose more than ~1e-10 (pivot ratio > _REFINE_RATIO, i.e. cond(Omega) of
+    # order 100 and above); well-conditioned windows are already exact to rounding.
+    need = ok & (piv.max(axis=1) > _REFINE_RATIO * piv.min(axis=1))
+    if ridge == 0 and need.any():
+        idx = np.nonzero(need)[0]
+        if idx.size == need.size:
+            theta += ((xp - theta @ omega) @ ot) @ ginv
+        else:
+            om_i = omega[idx]
+            theta[idx] += ((xp[idx] - theta[idx] @ om_i) @ om_i.transpose(0, 2, 1)) @ ginv[idx]
+    return theta, ok
+
+
+def _solve_batch(omega: np.ndarray, xp: np.ndarray, cfg: WindowConfig, n: int) -> dict:
+    """Identify K windows at once. omega: (K, n + m', L-1) = [X; U kept]; xp: (K, n, L-1)."""
+    r = cfg.rank
+    q = omega.shape[1]
+    lam, vec = np.linalg.eigh(xp @ xp.transpose(0, 2, 1))  # ascending
+    u_hat = np.ascontiguousarray(vec[:, :, : n - r - 1 : -1] if r < n else vec[:, :, ::-1])
+    sx = np.sqrt(np.maximum(lam[:, ::-1], 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gap = sx[:, r - 1] / sx[:, r] if r < n else np.full(xp.shape[0], np.inf)
+    if cfg.method == "proctor" and cfg.p is not None and int(cfg.p) < q:
+        p = int(cfg.p)
+        if p < r:
+            raise ConfigError(f"p = {p} must be at least the rank {r}.")
+        uo, so, vto = np.linalg.svd(omega, full_matrices=False)
+        core = (u_hat.transpose(0, 2, 1) @ xp @ vto[:, :p].transpose(0, 2, 1)) / so[:, None, :p]
+        a_t = core @ uo[:, :n, :p].transpose(0, 2, 1) @ u_hat
+        b_t = core @ uo[:, n:, :p].transpose(0, 2, 1)
+        cond = so[:, 0] / so[:, -1]
+    else:
+        theta, ok = _theta_csne(omega, xp, cfg.ridge)
+        if not ok.all():
+            theta[~ok] = _theta_svd(omega[~ok], xp[~ok], cfg.ridge)
+        cond = np.where(ok, np.nan, np.inf)  # exact values on demand: window_condition()
+        t_red = u_hat.transpose(0, 2, 1) @ theta  # (K, r, q)
+        a_t = t_red[:, :, :n] @ u_hat
+        b_t = t_red[:, :, n:]
+    a = u_hat @ a_t @ u_hat.transpose(0, 2, 1)
+    b = u_hat @ b_t
+    return {
+        "A": a,
+        "B": b,
+        "A_tilde": a_t,
+        "B_tilde": b_t,
+        "U_hat": u_hat,
+        "cond": cond,
+        "gap": gap,
+    }
+
+
+def _threaded(
+    fn, arrays: list[np.ndarray], cfg: WindowConfig, workers: int, n: int, chunk: int = 128
+) -> dict:
+    """Run ``fn`` on cache-sized chunks of windows on a thread pool; concatenate the results."""
+    k = arrays[0].shape[0]
+    bounds = list(range(0, k, chunk)) + [k]
+    pieces = list(zip(bounds[:-1], bounds[1:], strict=True))
+
+    def run(ab: tuple[int, int]) -> dict:
+        return fn(*(a[ab[0] : ab[1]] for a in arrays), cfg, n)
+
+    if workers <= 1 or len(pieces) == 1:
+        parts = [run(ab) for ab in pieces]
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(workers) as ex:
+            parts = list(ex.map(run, pieces))
+    return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+
+
+class WindowedDMDc:
+    """Windowed identification over one record.
+
+    Parameters
+    ----------
+    snapshots : numpy.ndarray
+        (n, N) record, states as rows (any scaling; method.md z-scores first).
+    inputs : numpy.ndarray
+        (m, N-1) or (m, N) inputs.
+    config : WindowConfig
+        Window settings.
+    dt : float
+        Sampling interval, s.
+    workers : int, optional
+        Threads for the batched solve (default: the number of cores, at most 4).
+    """
+
+    def __init__(
+        self,
+        snapshots: np.ndarray,
+        inputs: np.ndarray,
+        config: WindowConfig,
+        dt: float,
+        workers: int | None = None,
+    ) -> None:
+        self.x = as_snapshots(snapshots)
+        self.u = _check_inputs(self.x, inputs)
+        self.cfg = config
+        self.dt = check_dt(dt)
+        self.workers = workers if workers is not None else min(4, os.cpu_count() or 1)
+        n, big_n = self.x.shape
+        check_rank(config.rank, n)
+        if config.length > big_n:
+            raise ConfigError(
+                f"the window length {config.length} is longer than the record ({big_n} snapshots)."
+            )
+        q = n + self.u.shape[0]
+        if config.length - 1 < q and config.method == "proctor" and config.p is None:
+            raise ConfigError(
+                f"a window of {config.length} snapshots has fewer pairs than the "
+                f"{q} regressors; use a longer window or a smaller p."
+            )
+
+    @property
+    def first_end(self) -> int:
+        """Index of the last snapshot of the earliest possible window."""
+        return self.cfg.length - 1
+
+    def ends(self, first: int | None = None, last: int | None = None) -> np.ndarray:
+        """Window ends from ``first`` to ``last`` (inclusive) every ``config.step`` snapshots."""
+        lo = self.first_end if first is None else int(first)
+        hi = self.x.shape[1] - 1 if last is None else int(last)
+        if lo < self.first_end or hi > self.x.shape[1] - 1 or hi < lo:
+            raise ConfigError(
+                f"window ends must lie in [{self.first_end}, "
+                f"{self.x.shape[1] - 1}], got {lo}..{hi}."
+            )
+        return np.arange(lo, hi + 1, self.cfg.step)
+
+    def _windows(self, e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Window stacks (K, n, L-1) of X and X' and (K, m, L-1) of U (copies)."""
+        big_l = self.cfg.length
+        starts = e - (big_l - 1)
+        xk = sliding_window_view(self.x[:, :-1], big_l - 1, axis=1)[:, starts]
+        xp = sliding_window_view(self.x[:, 1:], big_l - 1, axis=1)[:, starts]
+        uw = sliding_window_view(self.u, big_l - 1, axis=1)[:, starts]
+        return (
+            np.ascontiguousarray(xk.transpose(1, 0, 2)),
+            np.ascontiguousarray(xp.transpose(1, 0, 2)),
+            np.ascontiguousarray(uw.transpose(1, 0, 2)),
+        )
+
+    def condition(self, ends: np.ndarray | int) -> np.ndarray:
+        """Exact cond(Omega) (with constant inputs dropped) of the windows ending at ``ends``."""
+        e = np.atleast_1d(np.asarray(ends, dtype=int))
+        xk, _, uw = self._windows(e)
+        out = np.empty(e.size)
+        for i in range(e.size):
+            keep = ~(
+                np.ptp(uw[i], axis=1)
+                <= self.cfg.const_tol * np.maximum(1.0, np.abs(uw[i]).max(axis=1))
+            )
+            s = np.linalg.svd(np.vstack([xk[i], uw[i][keep]]), compute_uv=False)
+            out[i] = s[0] / s[-1] if s[-1] > 0 else np.inf
+        return out
+
+    def identify(self, ends: np.ndarray | int) -> WindowedModels:
+        """Identify the windows ending at ``ends`` (batched; see module docstring).
+
+        Parameters
+        ----------
+        ends : int or numpy.ndarray
+            Index (or indices) of each window's last snapshot, >= L - 1.
+
+        Returns
+        -------
+        WindowedModels
+        """
+        e = np.atleast_1d(np.asarray(ends, dtype=int))
+        big_l = self.cfg.length
+        if e.size and (e.min() < big_l - 1 or e.max() > self.x.shape[1] - 1):
+            raise ConfigError(f"window ends must lie in [{big_l - 1}, {self.x.shape[1] - 1}].")
+        n, m, r = self.x.shape[0], self.u.shape[0], self.cfg.rank
+        starts = e - (big_l - 1)
+        u_views = sliding_window_view(self.u, big_l - 1, axis=1)  # (m, N-L+1, L-1)
+        uw = u_views[:, starts]  # (m, K, L-1), small
+        spread = uw.max(axis=2) - uw.min(axis=2)
+        scale = np.maximum(1.0, np.abs(uw).max(axis=2))
+        dropped = (spread <= self.cfg.const_tol * scale).T  # (K, m)
+        k = e.size
+        out = {
+            "A": np.zeros((k, n, n)),
+            "B": np.zeros((k, n, m)),
+            "A_tilde": np.zeros((k, r, r)),
+            "B_tilde": np.zeros((k, r, m)),
+            "U_hat": np.zeros((k, n, r)),
+            "cond": np.zeros(k),
+            "gap": np.zeros(k),
+        }
+        for pattern in np.unique(dropped, axis=0):
+            sel = np.nonzero(np.all(dropped == pattern, axis=1))[0]
+            keep = ~pattern
+            q = n + int(keep.sum())
+            if big_l - 1 < q:
+                raise DataError(
+                    f"a window of {big_l} snapshots has {big_l - 1} pairs, fewer than "
+                    f"the {q} regressors; use a longer window."
+                )
+            z = np.ascontiguousarray(np.vstack([self.x[:, :-1], self.u[keep]]))  # (q, N-1)
+            xpr = np.ascontiguousarray(self.x[:, 1:])
+            st = starts[sel]
+            steps = np.diff(st)
+            if st.size > 1 and np.all(steps == steps[0]) and steps[0] > 0:
+                sl = slice(int(st[0]), int(st[-1]) + 1, int(steps[0]))  # strided views, no copy
+                om = sliding_window_view(z, big_l - 1, axis=1)[:, sl].transpose(1, 0, 2)
+                xp = sliding_window_view(xpr, big_l - 1, axis=1)[:, sl].transpose(1, 0, 2)
+            else:
+                om = sliding_window_view(z, big_l - 1, axis=1)[:, st].transpose(1, 0, 2)
+                xp = sliding_window_view(xpr, big_l - 1, axis=1)[:, st].transpose(1, 0, 2)
+            res = _threaded(_solve_batch, [om, xp], self.cfg, self.workers, n)
+            for key in ("A", "A_tilde", "U_hat", "cond", "gap"):
+                out[key][sel] = res[key]
+            out["B"][np.ix_(sel, np.arange(n), np.nonzero(keep)[0])] = res["B"]
+            out["B_tilde"][np.ix_(sel, np.arange(r), np.nonzero(keep)[0])] = res["B_tilde"]
+        return WindowedModels(
+            ends=e,
+            A=out["A"],
+            B=out["B"],
+            A_tilde=out["A_tilde"],
+            B_tilde=out["B_tilde"],
+            U_hat=out["U_hat"],
+            dropped=dropped,
+            cond_omega=out["cond"],
+            sigma_gap=out["gap"],
+            config=self.cfg,
+            dt=self.dt,
+        )
+
+
+def refresh_schedule(
+    steps: np.ndarray, config: WindowConfig, triggers: np.ndarray | None = None
+) -> np.ndarray:
+    """Window end in force at each filter step (causal: at most step - 1).
+
+    Parameters
+    ----------
+    steps : numpy.ndarray
+        Increasing step indices k at which a prior is formed.
+    config : WindowConfig
+        Refresh policy.
+    triggers : numpy.ndarray of bool, optional
+        For ``threshold``: whether a refresh fires at each step (the model identified on the
+        window ending at k - 1 then takes over). The first step always identifies a model.
+
+    Returns
+    -------
+    numpy.ndarray
+        Window end index per step.
+    """
+    steps = np.asarray(steps, dtype=int)
+    latest = steps - 1
+    if config.refresh == "every":
+        return latest
+    if config.refresh == "every_n":
+        first = latest[0]
+        return first + ((latest - first) // config.every_n) * config.every_n
+    if triggers is None:
+        raise ConfigError("the threshold refresh policy needs the trigger decisions.")
+    trig = np.asarray(triggers, bool).copy()
+    trig[0] = True
+    idx = np.maximum.accumulate(np.where(trig, np.arange(steps.size), 0))
+    return latest[idx]
