@@ -11,6 +11,7 @@ eigenvalues and our dt (:mod:`workbench.models.modal`), never from PyDMD's ``fre
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -114,7 +115,9 @@ def fit_dmd(snapshots: np.ndarray, dt: float, rank: int | float = 0.95) -> DMDRe
     r = select_rank(sigma, rank)
     r = min(r, x.shape[1] - 1)
     dmd = DMD(svd_rank=int(r), exact=True)
-    dmd.fit(x)
+    with warnings.catch_warnings():  # PyDMD warns on ill-conditioned snapshots; sigma is kept
+        warnings.simplefilter("ignore", UserWarning)
+        dmd.fit(x)
     eigs = np.asarray(dmd.eigs)
     amps = np.asarray(dmd.amplitudes)
     energy = np.cumsum(sigma**2) / np.sum(sigma**2)

@@ -1,0 +1,109 @@
+"""Dominant-frequency identification: DMD vs FFT vs Welch (method.md §2; claims C2, C3).
+
+The DMD estimate is the paper's: DMD of the full multi-channel snapshot record at full rank (no
+Hankel embedding, no truncation); the dominant mode of channel j is argmax_i |b_i| |Phi_ji| over
+the modes with Im s > 0. The FFT estimate zero-pads the (mean-removed, Hann-windowed) channel
+by ``pad`` and refines the peak by parabolic interpolation of the log magnitude — a 100 s record
+alone resolves only 2 pi / 100 = 0.063 rad/s. The Welch estimate uses ``nperseg`` samples per
+segment (recorded) with the same peak refinement.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import welch
+
+from workbench.errors import ConfigError
+from workbench.models._checks import as_snapshots, check_dt
+from workbench.models.dmd import fit_dmd
+
+
+@dataclass(frozen=True)
+class FrequencyCheck:
+    """Dominant angular frequency of one channel by three methods (rad/s) and their agreement."""
+
+    channel: int
+    omega_dmd: float
+    omega_fft: float
+    omega_welch: float
+    nperseg: int
+    pad: int
+
+    @property
+    def rel_err_fft(self) -> float:
+        """|omega_dmd - omega_fft| / omega_fft."""
+        return abs(self.omega_dmd - self.omega_fft) / self.omega_fft
+
+    @property
+    def rel_err_welch(self) -> float:
+        """|omega_dmd - omega_welch| / omega_welch."""
+        return abs(self.omega_dmd - self.omega_welch) / self.omega_welch
+
+
+def _refine(freqs: np.ndarray, power: np.ndarray) -> float:
+    k = int(np.argmax(power[1:])) + 1
+    if 1 <= k < power.size - 1:
+        a, b, c = np.log(power[k - 1 : k + 2] + 1e-300)
+        denom = a - 2 * b + c
+        off = 0.5 * (a - c) / denom if denom != 0 else 0.0
+        return float(freqs[k] + off * (freqs[1] - freqs[0]))
+    return float(freqs[k])
+
+
+def fft_peak(signal: np.ndarray, dt: float, pad: int = 16) -> float:
+    """Angular frequency (rad/s) of the largest peak of a zero-padded Hann-windowed FFT."""
+    x = np.asarray(signal, float)
+    x = (x - x.mean()) * np.hanning(x.size)
+    nfft = pad * x.size
+    spec = np.abs(np.fft.rfft(x, nfft)) ** 2
+    return 2 * np.pi * _refine(np.fft.rfftfreq(nfft, dt), spec)
+
+
+def welch_peak(signal: np.ndarray, dt: float, nperseg: int) -> float:
+    """Angular frequency (rad/s) of the largest peak of the Welch PSD (Hann, 50 % overlap)."""
+    f, p = welch(np.asarray(signal, float), fs=1.0 / dt, nperseg=nperseg, nfft=8 * nperseg)
+    return 2 * np.pi * _refine(f, p)
+
+
+def dominant_dmd_frequency(snapshots: np.ndarray, dt: float, channel: int) -> float:
+    """The paper's DMD dominant frequency (rad/s) of one channel (full-rank DMD of all channels)."""
+    x = as_snapshots(snapshots)
+    res = fit_dmd(x, dt, rank=int(min(x.shape[0], x.shape[1] - 1)))
+    tab = res.channel_table(channel)
+    osc = tab.omega > 0
+    if not osc.any():
+        raise ConfigError(f"channel {channel} has no oscillatory DMD mode.")
+    return float(tab.omega[osc][0])
+
+
+def frequency_check(snapshots: np.ndarray, dt: float, channel: int, nperseg: int | None = None,
+                    pad: int = 16) -> FrequencyCheck:
+    """Compare the DMD, FFT and Welch dominant frequencies of a channel.
+
+    Parameters
+    ----------
+    snapshots : numpy.ndarray
+        (n, N) record, channels as rows.
+    dt : float
+        Sampling interval, s.
+    channel : int
+        Row of the channel to check.
+    nperseg : int, optional
+        Welch segment length (default N // 4).
+    pad : int
+        FFT zero-padding factor.
+
+    Returns
+    -------
+    FrequencyCheck
+    """
+    x = as_snapshots(snapshots)
+    dt = check_dt(dt)
+    if not 0 <= channel < x.shape[0]:
+        raise ConfigError(f"channel {channel} is out of range for {x.shape[0]} channels.")
+    seg = int(nperseg or x.shape[1] // 4)
+    return FrequencyCheck(channel=channel, omega_dmd=dominant_dmd_frequency(x, dt, channel),
+                          omega_fft=fft_peak(x[channel], dt, pad),
+                          omega_welch=welch_peak(x[channel], dt, seg), nperseg=seg, pad=pad)
