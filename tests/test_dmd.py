@@ -54,8 +54,9 @@ def test_agrees_with_pydmd_eigenvalues_but_not_its_growth_rate():
     ours = np.sort_complex(np.log(res.eigs) / DT)
     np.testing.assert_allclose(ours, np.sort_complex(np.log(ref.eigs) / DT), rtol=1e-10)
     # PyDMD's frequency (cycles per unit time with dt set) matches ours
-    np.testing.assert_allclose(np.sort(np.abs(ref.frequency)), np.sort(np.r_[res.table.freq,
-                               res.table.freq]), rtol=1e-9)
+    np.testing.assert_allclose(
+        np.sort(np.abs(ref.frequency)), np.sort(np.r_[res.table.freq, res.table.freq]), rtol=1e-9
+    )
     # PyDMD's growth_rate is Re(lambda)/dt, not Re(ln lambda)/dt = -zeta omega_n
     k = int(np.argmax(res.table.s.imag))
     assert abs(res.table.s[k].real - s_true[2].real) < 1e-6 * abs(s_true[2])
@@ -130,8 +131,16 @@ def test_hankel_embedding_shows_spurious_modes():
         assert np.min(np.abs(genuine - s)) < 1e-6 * abs(s)
 
 
-@pytest.mark.parametrize("rank,msg", [(0, "at least 1"), (9, "larger than"), (-1, "at least 1"),
-                                      (1.5, "energy fraction"), (True, "energy fraction")])
+@pytest.mark.parametrize(
+    "rank,msg",
+    [
+        (0, "at least 1"),
+        (9, "larger than"),
+        (-1, "at least 1"),
+        (1.5, "energy fraction"),
+        (True, "energy fraction"),
+    ],
+)
 def test_bad_rank(rank, msg):
     x, _ = damped_record()
     with pytest.raises(ConfigError, match=msg):

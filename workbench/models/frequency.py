@@ -78,8 +78,9 @@ def dominant_dmd_frequency(snapshots: np.ndarray, dt: float, channel: int) -> fl
     return float(tab.omega[osc][0])
 
 
-def frequency_check(snapshots: np.ndarray, dt: float, channel: int, nperseg: int | None = None,
-                    pad: int = 16) -> FrequencyCheck:
+def frequency_check(
+    snapshots: np.ndarray, dt: float, channel: int, nperseg: int | None = None, pad: int = 16
+) -> FrequencyCheck:
     """Compare the DMD, FFT and Welch dominant frequencies of a channel.
 
     Parameters
@@ -104,6 +105,11 @@ def frequency_check(snapshots: np.ndarray, dt: float, channel: int, nperseg: int
     if not 0 <= channel < x.shape[0]:
         raise ConfigError(f"channel {channel} is out of range for {x.shape[0]} channels.")
     seg = int(nperseg or x.shape[1] // 4)
-    return FrequencyCheck(channel=channel, omega_dmd=dominant_dmd_frequency(x, dt, channel),
-                          omega_fft=fft_peak(x[channel], dt, pad),
-                          omega_welch=welch_peak(x[channel], dt, seg), nperseg=seg, pad=pad)
+    return FrequencyCheck(
+        channel=channel,
+        omega_dmd=dominant_dmd_frequency(x, dt, channel),
+        omega_fft=fft_peak(x[channel], dt, pad),
+        omega_welch=welch_peak(x[channel], dt, seg),
+        nperseg=seg,
+        pad=pad,
+    )

@@ -49,9 +49,14 @@ class HankelDMDResult:
     dt: float
 
 
-def fit_hankel_dmd(snapshots: np.ndarray, dt: float, d: int, rank: int | float = 0.95,
-                   reference_eigs: np.ndarray | None = None, tol: float = 1e-3
-                   ) -> HankelDMDResult:
+def fit_hankel_dmd(
+    snapshots: np.ndarray,
+    dt: float,
+    d: int,
+    rank: int | float = 0.95,
+    reference_eigs: np.ndarray | None = None,
+    tol: float = 1e-3,
+) -> HankelDMDResult:
     """DMD of the delay-embedded record, with spurious modes flagged.
 
     Parameters
@@ -98,5 +103,13 @@ def fit_hankel_dmd(snapshots: np.ndarray, dt: float, d: int, rank: int | float =
     s_ref = continuous(np.asarray(reference_eigs), dt)
     dist = np.abs(table.s[:, None] - s_ref[None, :]) / np.maximum(np.abs(s_ref)[None, :], 1e-12)
     spurious = dist.min(axis=1) > tol if s_ref.size else np.ones(len(table), bool)
-    return HankelDMDResult(d=int(d), rank=int(eigs.size), eigs=eigs, modes=np.asarray(dmd.modes),
-                           amplitudes=amps, table=table, spurious=spurious, dt=dt)
+    return HankelDMDResult(
+        d=int(d),
+        rank=int(eigs.size),
+        eigs=eigs,
+        modes=np.asarray(dmd.modes),
+        amplitudes=amps,
+        table=table,
+        spurious=spurious,
+        dt=dt,
+    )

@@ -1,0 +1,147 @@
+"""W-DMD: exactness of the fast batched path, causality, refresh policies, constant inputs."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from pydmd import DMDc
+
+from workbench.data import Scaler, input_matrix, load_sample, state_matrix
+from workbench.errors import ConfigError
+from workbench.models.windowed import WindowConfig, WindowedDMDc, refresh_schedule
+
+DT = 0.025
+L = 100
+
+
+@pytest.fixture(scope="module")
+def s5():
+    ds = load_sample("S5", history_s=20)
+    u = input_matrix(ds)
+    out = {}
+    for kind in ("measurement", "truth"):
+        y = state_matrix(ds, kind)
+        out[kind] = (Scaler.fit(y).transform(y).T, Scaler.fit(u).transform(u).T)
+    return out
+
+
+def _reference(x, u, end, rank, method):
+    s = end - L + 1
+    if method == "proctor":
+        d = DMDc(svd_rank=rank, svd_rank_omega=-1)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            d.fit(x[:, s : end + 1], u[:, s:end])
+        return d.basis @ d.operator.as_numpy_array @ d.basis.T.conj(), d.B
+    om = np.vstack([x[:, s:end], u[:, s:end]])
+    xp = x[:, s + 1 : end + 1]
+    theta = np.linalg.lstsq(om.T, xp.T, rcond=None)[0].T
+    uh = np.linalg.svd(xp, full_matrices=False)[0][:, :rank]
+    p = uh @ uh.T
+    return p @ theta[:, : x.shape[0]] @ p, p @ theta[:, x.shape[0] :]
+
+
+def _max_rel_error(x, u, rank, method, windows=220):
+    w = WindowedDMDc(x, u, WindowConfig(length=L, rank=rank, method=method), DT)
+    ends = w.ends()[:windows]
+    fast = w.identify(ends)
+    cond = w.condition(ends)
+    errs = []
+    for i, e in enumerate(ends):
+        a, b = _reference(x, u, e, rank, method)
+        errs.append(
+            max(
+                np.linalg.norm(fast.A[i] - a) / np.linalg.norm(a),
+                np.linalg.norm(fast.B[i] - b) / np.linalg.norm(b),
+            )
+        )
+    return np.array(errs), cond, fast
+
+
+@pytest.mark.parametrize("method", ["ls", "proctor"])
+@pytest.mark.parametrize("rank", [3, 4, 6, 8])
+def test_fast_path_equals_per_window_refits(s5, rank, method):
+    x, u = s5["measurement"]
+    errs, cond, fast = _max_rel_error(x, u, rank, method)
+    ok = (cond <= 1e4) & (fast.sigma_gap > 1 + 1e-6)  # exclude sigma_r ~ sigma_(r+1)
+    assert ok.sum() >= 200  # at least 200 consecutive well-posed windows were compared
+    assert errs[ok].max() < 1e-8, errs[ok].max()
+
+
+@pytest.mark.parametrize("rank", [3, 6, 8])
+def test_ill_conditioned_clean_state_windows_meet_the_documented_tolerance(s5, rank):
+    # Clean states: the 16 smooth channels are nearly collinear over 2.5 s (cond ~ 1e10), so
+    # any two exact solvers differ by ~cond * eps amplified by the projection. These windows
+    # take the SVD path; the documented tolerance is 1e-3 relative (README, performance).
+    x, u = s5["truth"]
+    errs, cond, fast = _max_rel_error(x, u, rank, "ls", windows=60)
+    assert np.all(cond > 1e4) and np.all(np.isinf(fast.cond_omega))
+    assert errs.max() < 1e-3, errs.max()
+
+
+def test_models_are_causal(s5):
+    x, u = s5["measurement"]
+    w = WindowedDMDc(x, u, WindowConfig(rank=6), DT)
+    k = 500
+    ends = np.arange(L - 1, k)  # every window ending before step k
+    before = w.identify(ends)
+    x2 = x.copy()
+    x2[:, k:] += 1.0  # change the future from step k on
+    after = WindowedDMDc(x2, u, WindowConfig(rank=6), DT).identify(ends)
+    np.testing.assert_array_equal(before.A, after.A)
+    sched = refresh_schedule(np.arange(k, k + 10), WindowConfig())
+    assert np.all(sched <= np.arange(k, k + 10) - 1)
+
+
+def test_refresh_policies():
+    steps = np.arange(200, 300)
+    assert np.array_equal(refresh_schedule(steps, WindowConfig(refresh="every")), steps - 1)
+    every = refresh_schedule(steps, WindowConfig(refresh="every_n", every_n=40))
+    assert len(np.unique(every)) == 3 and every[0] == 199 and every[40] == 239
+    trig = np.zeros(steps.size, bool)
+    trig[[10, 55]] = True
+    th = refresh_schedule(steps, WindowConfig(refresh="threshold"), triggers=trig)
+    assert list(np.unique(th)) == [199, 209, 254]
+    with pytest.raises(ConfigError, match="needs the trigger decisions"):
+        refresh_schedule(steps, WindowConfig(refresh="threshold"))
+
+
+def test_steady_wind_input_is_dropped_in_every_window():
+    ds = load_sample("S1", history_s=10)  # DLC1: steady 10 m/s wind
+    y = state_matrix(ds, "measurement")
+    u = input_matrix(ds)
+    x = Scaler.fit(y).transform(y).T
+    uc = (u - u.mean(0)) / np.where(u.std(0) > 0, u.std(0), 1.0)
+    w = WindowedDMDc(x, uc.T, WindowConfig(rank=6), DT)
+    ms = w.identify(w.ends()[:300])
+    assert ms.dropped[:, 1].all() and not ms.dropped[:, 0].any()
+    assert np.all(ms.B[:, :, 1] == 0) and np.all(np.isfinite(ms.A))
+    assert np.max(np.abs(np.linalg.eigvals(ms.A[0]))) < 2.0  # no blow-up
+
+
+@pytest.mark.parametrize(
+    "cfg,msg",
+    [
+        (dict(rank=0), "integer >= 1"),
+        (dict(rank=6, length=6), "must be an integer larger than the rank"),
+        (dict(method="qr"), "unknown DMDc method"),
+        (dict(refresh="sometimes"), "unknown refresh policy"),
+        (dict(source="oracle"), "unknown identification source"),
+    ],
+)
+def test_bad_window_settings(cfg, msg):
+    with pytest.raises(ConfigError, match=msg):
+        WindowConfig(**cfg)
+
+
+def test_bad_window_against_data(s5):
+    x, u = s5["measurement"]
+    with pytest.raises(ConfigError, match="larger than the state dimension"):
+        WindowedDMDc(x, u, WindowConfig(rank=17, length=200), DT)
+    with pytest.raises(ConfigError, match="longer than the record"):
+        WindowedDMDc(x[:, :50], u[:, :49], WindowConfig(rank=6), DT)
+    w = WindowedDMDc(x, u, WindowConfig(rank=6), DT)
+    with pytest.raises(ConfigError, match="window ends must lie"):
+        w.identify([10])
