@@ -211,10 +211,13 @@ def _theta_svd(omega: np.ndarray, xp: np.ndarray, ridge: float) -> np.ndarray:
     return ((xp @ vto.transpose(0, 2, 1)) * filt[:, None, :]) @ uo.transpose(0, 2, 1)
 
 
-def _theta_csne(omega: np.ndarray, xp: np.ndarray, ridge: float) -> tuple[np.ndarray, np.ndarray]:
-    """X' Omega^+ by corrected semi-normal equations; returns theta and a per-window ok mask."""
-    ot = omega.transpose(0, 2, 1)
-    g = omega @ ot
+def _theta_csne(
+    omega: np.ndarray, xp: np.ndarray, ridge: float, g: np.ndarray, c: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """X' Omega^+ by corrected semi-normal equations; returns theta and a per-window ok mask.
+
+    ``g`` = Omega Omega^T and ``c`` = X' Omega^T are the blocks of the joint Gram matrix.
+    """
     q = g.shape[1]
     if ridge > 0:
         g = g + ridge * np.eye(q)
@@ -237,32 +240,30 @@ def _theta_csne(omega: np.ndarray, xp: np.ndarray, ridge: float) -> tuple[np.nda
     if not ok.all():
         chol = np.where(ok[:, None, None], chol, np.eye(q))
     linv = _lower_inverse(chol)
-    gs_inv = linv.transpose(0, 2, 1) @ linv  # G_s^-1 = L^-T L^-1
-    ginv = gs_inv * d[:, :, None] * d[:, None, :]  # (D G_s D)^-1 scaled back: G^-1
-    theta = (xp @ ot) @ ginv
+    ginv = (linv.transpose(0, 2, 1) @ linv) * d[:, :, None] * d[:, None, :]  # G^-1
+    theta = c @ ginv
     # One correction step (error ~ (cond^2 eps)^2 + cond eps) where the semi-normal solution
     # alone could lose more than ~1e-10 (pivot ratio > _REFINE_RATIO, i.e. cond(Omega) of
     # order 100 and above); well-conditioned windows are already exact to rounding.
     need = ok & (piv.max(axis=1) > _REFINE_RATIO * piv.min(axis=1))
     if ridge == 0 and need.any():
         idx = np.nonzero(need)[0]
-        if idx.size == need.size:
-            theta += ((xp - theta @ omega) @ ot) @ ginv
-        else:
-            om_i = omega[idx]
-            theta[idx] += ((xp[idx] - theta[idx] @ om_i) @ om_i.transpose(0, 2, 1)) @ ginv[idx]
+        om_i = omega[idx]
+        theta[idx] += ((xp[idx] - theta[idx] @ om_i) @ om_i.transpose(0, 2, 1)) @ ginv[idx]
     return theta, ok
 
 
-def _solve_batch(omega: np.ndarray, xp: np.ndarray, cfg: WindowConfig, n: int) -> dict:
-    """Identify K windows at once. omega: (K, n + m', L-1) = [X; U kept]; xp: (K, n, L-1)."""
+def _solve_batch(omx: np.ndarray, cfg: WindowConfig, n: int) -> dict:
+    """Identify K windows at once from the stacked window matrices [X; U_kept; X'] (K, q+n, L-1)."""
     r = cfg.rank
-    q = omega.shape[1]
-    lam, vec = np.linalg.eigh(xp @ xp.transpose(0, 2, 1))  # ascending
+    q = omx.shape[1] - n
+    omega, xp = omx[:, :q], omx[:, q:]
+    gram = omx @ omx.transpose(0, 2, 1)  # one product: Omega Omega^T, X' Omega^T, X' X'^T
+    lam, vec = np.linalg.eigh(gram[:, q:, q:])  # ascending
     u_hat = np.ascontiguousarray(vec[:, :, : n - r - 1 : -1] if r < n else vec[:, :, ::-1])
     sx = np.sqrt(np.maximum(lam[:, ::-1], 0.0))
     with np.errstate(divide="ignore", invalid="ignore"):
-        gap = sx[:, r - 1] / sx[:, r] if r < n else np.full(xp.shape[0], np.inf)
+        gap = sx[:, r - 1] / sx[:, r] if r < n else np.full(omx.shape[0], np.inf)
     if cfg.method == "proctor" and cfg.p is not None and int(cfg.p) < q:
         p = int(cfg.p)
         if p < r:
@@ -273,10 +274,10 @@ def _solve_batch(omega: np.ndarray, xp: np.ndarray, cfg: WindowConfig, n: int) -
         b_t = core @ uo[:, n:, :p].transpose(0, 2, 1)
         cond = so[:, 0] / so[:, -1]
     else:
-        theta, ok = _theta_csne(omega, xp, cfg.ridge)
+        theta, ok = _theta_csne(omega, xp, cfg.ridge, gram[:, :q, :q], gram[:, q:, :q])
         if not ok.all():
             theta[~ok] = _theta_svd(omega[~ok], xp[~ok], cfg.ridge)
-        cond = np.where(ok, np.nan, np.inf)  # exact values on demand: window_condition()
+        cond = np.where(ok, np.nan, np.inf)  # exact values on demand: WindowedDMDc.condition()
         t_red = u_hat.transpose(0, 2, 1) @ theta  # (K, r, q)
         a_t = t_red[:, :, :n] @ u_hat
         b_t = t_red[:, :, n:]
@@ -294,7 +295,7 @@ def _solve_batch(omega: np.ndarray, xp: np.ndarray, cfg: WindowConfig, n: int) -
 
 
 def _threaded(
-    fn, arrays: list[np.ndarray], cfg: WindowConfig, workers: int, n: int, chunk: int = 128
+    fn, arrays: list[np.ndarray], cfg: WindowConfig, workers: int, n: int, chunk: int = 256
 ) -> dict:
     """Run ``fn`` on cache-sized chunks of windows on a thread pool; concatenate the results."""
     k = arrays[0].shape[0]
@@ -442,18 +443,16 @@ class WindowedDMDc:
                     f"a window of {big_l} snapshots has {big_l - 1} pairs, fewer than "
                     f"the {q} regressors; use a longer window."
                 )
-            z = np.ascontiguousarray(np.vstack([self.x[:, :-1], self.u[keep]]))  # (q, N-1)
-            xpr = np.ascontiguousarray(self.x[:, 1:])
+            # the record stacked as [X; U_kept; X'] (q + n, N-1): windows are views of it
+            z = np.ascontiguousarray(np.vstack([self.x[:, :-1], self.u[keep], self.x[:, 1:]]))
             st = starts[sel]
             steps = np.diff(st)
             if st.size > 1 and np.all(steps == steps[0]) and steps[0] > 0:
-                sl = slice(int(st[0]), int(st[-1]) + 1, int(steps[0]))  # strided views, no copy
-                om = sliding_window_view(z, big_l - 1, axis=1)[:, sl].transpose(1, 0, 2)
-                xp = sliding_window_view(xpr, big_l - 1, axis=1)[:, sl].transpose(1, 0, 2)
+                idx = slice(int(st[0]), int(st[-1]) + 1, int(steps[0]))  # strided view, no copy
             else:
-                om = sliding_window_view(z, big_l - 1, axis=1)[:, st].transpose(1, 0, 2)
-                xp = sliding_window_view(xpr, big_l - 1, axis=1)[:, st].transpose(1, 0, 2)
-            res = _threaded(_solve_batch, [om, xp], self.cfg, self.workers, n)
+                idx = st
+            omx = sliding_window_view(z, big_l - 1, axis=1)[:, idx].transpose(1, 0, 2)
+            res = _threaded(_solve_batch, [omx], self.cfg, self.workers, n)
             for key in ("A", "A_tilde", "U_hat", "cond", "gap"):
                 out[key][sel] = res[key]
             out["B"][np.ix_(sel, np.arange(n), np.nonzero(keep)[0])] = res["B"]
