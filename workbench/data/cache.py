@@ -37,7 +37,15 @@ def key_hash(key: object) -> str:
 
 
 def write_netcdf_atomic(ds: xr.Dataset, path: Path) -> None:
-    """Write a dataset to ``path`` through a temporary file and an atomic rename."""
+    """Write a dataset to ``path`` through a temporary file and an atomic rename.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Dataset to write (netCDF4).
+    path : Path
+        Destination; its folder is created if needed.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)

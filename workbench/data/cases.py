@@ -36,7 +36,17 @@ RECORD_DURATION_S = 1800.0
 def iec_jonswap_gamma(hs: float, tp: float) -> float:
     """JONSWAP peak-shape factor from IEC 61400-3-1 (annex B) / DNV-RP-C205 (3.5.5.5).
 
-    gamma = 5 for Tp/sqrt(Hs) <= 3.6, exp(5.75 - 1.15 Tp/sqrt(Hs)) up to 5, and 1 above.
+    Parameters
+    ----------
+    hs : float
+        Significant wave height, m.
+    tp : float
+        Peak period, s.
+
+    Returns
+    -------
+    float
+        gamma = 5 for Tp/sqrt(Hs) <= 3.6, exp(5.75 - 1.15 Tp/sqrt(Hs)) up to 5, and 1 above.
     """
     r = tp / math.sqrt(hs)
     if r <= 3.6:

@@ -188,6 +188,13 @@ def make_record(
 def validate_record(ds: xr.Dataset, where: str = "the record") -> None:
     """Check that a record has every state and input, finite values and a uniform 40 Hz time.
 
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The record.
+    where : str
+        How to name the record in error messages.
+
     Raises
     ------
     DataError

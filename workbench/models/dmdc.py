@@ -90,7 +90,20 @@ class DMDcModel:
 
 
 def constant_inputs(u: np.ndarray, const_tol: float = 1e-9) -> np.ndarray:
-    """Flag input rows whose spread is below ``const_tol`` times their magnitude (at least 1)."""
+    """Flag input rows that are constant over the record.
+
+    Parameters
+    ----------
+    u : numpy.ndarray
+        (m, N) inputs.
+    const_tol : float
+        A row is constant when its spread is below ``const_tol`` times its magnitude (at least 1).
+
+    Returns
+    -------
+    numpy.ndarray
+        (m,) bool.
+    """
     u = np.atleast_2d(u)
     if u.shape[1] == 0:
         return np.zeros(u.shape[0], bool)
@@ -273,7 +286,22 @@ def predict(model: DMDcModel, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
 
 
 def residuals(model: DMDcModel, snapshots: np.ndarray, inputs: np.ndarray) -> np.ndarray:
-    """One-step residuals r_k = x_{k+1} - (A x_k + B u_k), shape (n, N - 1)."""
+    """One-step residuals r_k = x_{k+1} - (A x_k + B u_k).
+
+    Parameters
+    ----------
+    model : DMDcModel
+        Identified model.
+    snapshots : numpy.ndarray
+        (n, N) states.
+    inputs : numpy.ndarray
+        (m, N-1) inputs.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, N - 1) residuals (their covariance is the default Q0 of the filter).
+    """
     x = as_snapshots(snapshots)
     u = _check_inputs(x, inputs)
     return x[:, 1:] - (model.A @ x[:, :-1] + model.B @ u)

@@ -53,7 +53,22 @@ def _refine(freqs: np.ndarray, power: np.ndarray) -> float:
 
 
 def fft_peak(signal: np.ndarray, dt: float, pad: int = 16) -> float:
-    """Angular frequency (rad/s) of the largest peak of a zero-padded Hann-windowed FFT."""
+    """Angular frequency of the largest peak of a zero-padded, Hann-windowed FFT.
+
+    Parameters
+    ----------
+    signal : numpy.ndarray
+        One channel.
+    dt : float
+        Sampling interval, s.
+    pad : int
+        Zero-padding factor.
+
+    Returns
+    -------
+    float
+        rad/s, refined by parabolic interpolation of the log power.
+    """
     x = np.asarray(signal, float)
     x = (x - x.mean()) * np.hanning(x.size)
     nfft = pad * x.size
@@ -62,13 +77,43 @@ def fft_peak(signal: np.ndarray, dt: float, pad: int = 16) -> float:
 
 
 def welch_peak(signal: np.ndarray, dt: float, nperseg: int) -> float:
-    """Angular frequency (rad/s) of the largest peak of the Welch PSD (Hann, 50 % overlap)."""
+    """Angular frequency of the largest peak of the Welch PSD (Hann, 50 % overlap).
+
+    Parameters
+    ----------
+    signal : numpy.ndarray
+        One channel.
+    dt : float
+        Sampling interval, s.
+    nperseg : int
+        Samples per Welch segment.
+
+    Returns
+    -------
+    float
+        rad/s, refined by parabolic interpolation of the log PSD.
+    """
     f, p = welch(np.asarray(signal, float), fs=1.0 / dt, nperseg=nperseg, nfft=8 * nperseg)
     return 2 * np.pi * _refine(f, p)
 
 
 def dominant_dmd_frequency(snapshots: np.ndarray, dt: float, channel: int) -> float:
-    """The paper's DMD dominant frequency (rad/s) of one channel (full-rank DMD of all channels)."""
+    """The paper's DMD dominant frequency of one channel.
+
+    Parameters
+    ----------
+    snapshots : numpy.ndarray
+        (n, N) record of all channels.
+    dt : float
+        Sampling interval, s.
+    channel : int
+        Row of the channel.
+
+    Returns
+    -------
+    float
+        rad/s: Im s of the mode maximising |b_i| |Phi_ji| (full-rank DMD, Im s > 0).
+    """
     x = as_snapshots(snapshots)
     res = fit_dmd(x, dt, rank=int(min(x.shape[0], x.shape[1] - 1)))
     tab = res.channel_table(channel)

@@ -86,7 +86,20 @@ class ModalTable:
 
 
 def continuous(eigs: np.ndarray, dt: float) -> np.ndarray:
-    """Continuous eigenvalues s = ln(lambda) / dt (principal branch)."""
+    """Continuous eigenvalues s = ln(lambda) / dt (principal branch).
+
+    Parameters
+    ----------
+    eigs : numpy.ndarray
+        Discrete eigenvalues.
+    dt : float
+        Sampling interval, s.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex, 1/s.
+    """
     return np.log(np.asarray(eigs, complex)) / dt
 
 

@@ -364,7 +364,17 @@ class WindowedDMDc:
         return self.cfg.length - 1
 
     def ends(self, first: int | None = None, last: int | None = None) -> np.ndarray:
-        """Window ends from ``first`` to ``last`` (inclusive) every ``config.step`` snapshots."""
+        """Window ends every ``config.step`` snapshots.
+
+        Parameters
+        ----------
+        first, last : int, optional
+            First and last end index, inclusive (default: the whole record).
+
+        Returns
+        -------
+        numpy.ndarray
+        """
         lo = self.first_end if first is None else int(first)
         hi = self.x.shape[1] - 1 if last is None else int(last)
         if lo < self.first_end or hi > self.x.shape[1] - 1 or hi < lo:

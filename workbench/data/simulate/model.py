@@ -225,7 +225,22 @@ class FOWTModel:
     def residual_loads(
         self, q: np.ndarray, qd: np.ndarray, current: float, quadratic_drag: bool = True
     ) -> np.ndarray:
-        """Loads outside the linear part except rotor and waves: preload, mooring rest, drag."""
+        """Loads outside the linear part except rotor and waves: preload, mooring rest, drag.
+
+        Parameters
+        ----------
+        q, qd : numpy.ndarray
+            Generalised positions and velocities (7,).
+        current : float
+            Uniform current speed along x, m/s.
+        quadratic_drag : bool
+            Include HydroDyn's quadratic drag.
+
+        Returns
+        -------
+        numpy.ndarray
+            Generalised load (7,).
+        """
         f = self.f_const.copy()
         f[:6] += self.mooring_force(q) + self.k_moor0 @ q[:6]
         if quadratic_drag:
@@ -244,6 +259,20 @@ class FOWTModel:
         rated speed and torque with the pitch that balances the aerodynamic torque above, never
         below the peak-shaving minimum pitch); the platform position solves the nonlinear
         static balance by Newton iteration.
+
+        Parameters
+        ----------
+        wind : float
+            Steady rotor-effective wind speed, m/s.
+        current : float
+            Current speed, m/s.
+        aero : bool
+            Rotor loads on (False: parked rotor, no wind load).
+
+        Returns
+        -------
+        dict
+            ``q`` (7,), ``omega`` (rad/s), ``pitch`` (rad), ``torque`` (N m).
         """
         c = self.p.controller
         radius = self.p.rna.rotor_radius

@@ -181,7 +181,18 @@ NATURAL_PERIOD_TARGETS: dict[str, tuple[float, float]] = {
 
 
 def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
-    """Body-to-inertial rotation R = Rz(psi) Ry(theta) Rx(phi) (roll, pitch, yaw in rad)."""
+    """Body-to-inertial rotation R = Rz(psi) Ry(theta) Rx(phi).
+
+    Parameters
+    ----------
+    phi, theta, psi : float
+        Roll, pitch and yaw, rad.
+
+    Returns
+    -------
+    numpy.ndarray
+        (3, 3) rotation matrix.
+    """
     cf, sf = np.cos(phi), np.sin(phi)
     ct, st = np.cos(theta), np.sin(theta)
     cp, sp = np.cos(psi), np.sin(psi)

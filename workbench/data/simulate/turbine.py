@@ -46,7 +46,22 @@ class RotorAero:
         self.k_torque = self.k_thrust * self.radius
 
     def loads(self, u_rel: float, omega: float, pitch: float) -> tuple[float, float]:
-        """Thrust (N) and aero torque (N m) at relative wind, rotor speed (rad/s), pitch (rad)."""
+        """Thrust and aerodynamic torque.
+
+        Parameters
+        ----------
+        u_rel : float
+            Rotor-effective wind relative to the rotor, m/s (floored at 0.5 m/s).
+        omega : float
+            Rotor speed, rad/s.
+        pitch : float
+            Collective blade pitch, rad.
+
+        Returns
+        -------
+        tuple of float
+            Thrust (N) and aerodynamic torque (N m).
+        """
         u = u_rel if u_rel > 0.5 else 0.5
         lam = omega * self.radius / u
         x = (lam - self.tsr0) / self.dtsr
@@ -179,7 +194,22 @@ class Controller:
         self.pitch = pitch0
 
     def step(self, omega: float, wind: float, nacelle_pitch_rate: float) -> tuple[float, float]:
-        """Advance one step; returns (generator torque N m, actual blade pitch rad)."""
+        """Advance the controller one step.
+
+        Parameters
+        ----------
+        omega : float
+            Measured rotor (= generator, direct drive) speed, rad/s.
+        wind : float
+            Rotor-effective wind speed fed to the wind-speed "estimator", m/s.
+        nacelle_pitch_rate : float
+            Nacelle fore-aft rotational velocity for the floating feedback, rad/s.
+
+        Returns
+        -------
+        tuple of float
+            Generator torque (N m) and actual blade pitch after the actuator (rad).
+        """
         c, dt = self.c, self.dt
         om = self.speed_f(omega)
         u_est = self.wind_f(wind)

@@ -30,7 +30,20 @@ IEC_IREF = {"A+": 0.18, "A": 0.16, "B": 0.14, "C": 0.12}
 
 
 def turbulence_sigma(mean: float, turbulence: float | str) -> float:
-    """Longitudinal standard deviation for a turbulence intensity or an IEC class (NTM)."""
+    """Longitudinal standard deviation for a turbulence intensity or an IEC class (NTM).
+
+    Parameters
+    ----------
+    mean : float
+        Mean wind speed, m/s.
+    turbulence : float or str
+        Intensity in [0, 1), or an IEC 61400-1 class ("A+", "A", "B", "C").
+
+    Returns
+    -------
+    float
+        sigma, m/s.
+    """
     if isinstance(turbulence, str):
         key = turbulence.strip().upper()
         if key not in IEC_IREF:
