@@ -6,8 +6,8 @@ Two estimators on Omega = [X; U] ((n+m) x (N-1)) and X' = [x_2 .. x_N]:
   ridge X' Omega^T (Omega Omega^T + mu I)^-1; for r < n projected onto the r leading left
   singular vectors U^ of X': A = U^ U^T A_ls U^ U^T, B = U^ U^T B_ls (A~ = U^T A_ls U^,
   B~ = U^T B_ls).
-* ``"proctor"`` — DMDc of Proctor, Brunton & Kutz (2016), as PyDMD's ``DMDc``: Omega = U~ S~ V~*
-  truncated to p (default n + m), U~ = [U~1; U~2]; X' = U^ S^ V^* truncated to r;
+* ``"proctor"`` — DMDc of Proctor, Brunton & Kutz (2016), computed by PyDMD's ``DMDc``:
+  Omega = U~ S~ V~* truncated to p (default n + m), U~ = [U~1; U~2]; X' = U^ S^ V^* to r;
   A~ = U^* X' V~ S~^-1 U~1* U^, B~ = U^* X' V~ S~^-1 U~2*; full-state lift A = U^ A~ U^*,
   B = U^ B~ (a rank-r operator consistent with z = U^* x).
 
@@ -21,6 +21,7 @@ state or with new inputs).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -223,15 +224,22 @@ def fit_dmdc(
         p_used = q if p is None else int(p)
         if not (r <= p_used <= q):
             raise ConfigError(f"p = {p_used} must be between the rank {r} and n + m = {q}.")
-        ut, st, vt = u_o[:, :p_used], s_o[:p_used], vt_o[:p_used]
-        if st[-1] <= 0:
+        if s_o[p_used - 1] <= 0:
             raise DataError(
                 "the regressor matrix Omega is rank deficient at the requested p; "
                 "lower p or drop constant inputs."
             )
-        core = u_hat.T @ xp @ (vt.T / st)
-        a_t = core @ ut[:n].T @ u_hat
-        b_t = core @ ut[n:].T
+        # PyDMD's DMDc is the implementation (the fast windowed path re-implements the same
+        # formulas and is tested against it); we add the dropped inputs and the full-state lift.
+        from pydmd import DMDc
+
+        ref = DMDc(svd_rank=int(r), svd_rank_omega=int(p_used) if p_used < q else -1)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # PyDMD's condition-number warning
+            ref.fit(x, u[keep])
+        u_hat = np.real(np.asarray(ref.basis))
+        a_t = np.real(np.asarray(ref.operator.as_numpy_array))
+        b_t = u_hat.T @ np.real(np.asarray(ref.B))
     bt_full[:, keep] = b_t
     b_full[:, keep] = u_hat @ b_t
     return DMDcModel(
