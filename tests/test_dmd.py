@@ -45,6 +45,7 @@ def test_frequencies_and_damping_recovered_to_1e_6():
     np.testing.assert_allclose(tab.zeta_paper, tab.zeta / np.sqrt(1 - tab.zeta**2), rtol=1e-9)
 
 
+@pytest.mark.filterwarnings("ignore:Input data condition number:UserWarning")
 def test_agrees_with_pydmd_eigenvalues_but_not_its_growth_rate():
     x, s_true = damped_record()
     res = fit_dmd(x, DT, rank=6)
