@@ -1,0 +1,231 @@
+"""Pieces of the adaptive strong tracking Kalman filter (method.md §6, §7), batched.
+
+* :func:`fading_factor` — strong tracking: V_k = (rho V_{k-1} + g g^T)/(1 + rho) (V_1 = g g^T),
+  N_k = V_k - beta R - H Q H^T, M_k = H A P A^T H^T, lambda_k = clip(tr N_k / tr M_k, 1,
+  lambda_max) (1 when tr M_k ~ 0); traces over the observed rows only.
+* :func:`sage_husa_weight` — the constant alpha of the paper, or the classical
+  d_k = (1 - b)/(1 - b^(k+1)), b = 1 - alpha, k counted from 1 at the first update.
+* :func:`project_psd` — symmetrise and, where a matrix has an eigenvalue below the floor
+  eps tr(M)/n, clip its eigenvalues to the floor (counted). A Cholesky test of M - floor I
+  decides cheaply which matrices need it.
+* :class:`ForecastMonitor` — the model-refresh statistic of §7: the relative Frobenius error of
+  the model's free-run forecast over a horizon h against the measurements, for the forecast
+  started h steps ago (causal), averaged over a trailing window; the threshold is
+  mean + k std over a calibration period.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg.lapack import dpotrf
+
+
+def fading_factor(
+    v_diag: np.ndarray,
+    gamma: np.ndarray,
+    obs: np.ndarray | None,
+    first: bool,
+    rho: np.ndarray,
+    beta: np.ndarray,
+    lam_max: np.ndarray,
+    r_diag: np.ndarray,
+    hqh_diag: np.ndarray,
+    hapah_diag: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Strong-tracking fading factor (batched over the first axis).
+
+    Only traces of V_k, N_k and M_k enter lambda_k, so the recursion is carried on the
+    diagonal of V_k: diag V_k = (rho diag V_{k-1} + g^2)/(1 + rho) (g^2 at the first update),
+    tr N_k = sum(diag V_k - beta diag R - diag H Q H^T), tr M_k = sum(diag H A P A^T H^T), all
+    over the observed rows (missing rows keep their V entries and do not count).
+
+    Parameters
+    ----------
+    v_diag : numpy.ndarray
+        (B, q) diagonal of V_{k-1}.
+    gamma : numpy.ndarray
+        (B, q) innovations (0 on missing rows).
+    obs : numpy.ndarray or None
+        (B, q) bool, observed rows; None when every row is observed.
+    first : bool
+        First update (V_1 = g g^T).
+    rho, beta, lam_max : numpy.ndarray
+        (B,) forgetting factor in (0, 1], weakening factor >= 1, cap of lambda.
+    r_diag, hqh_diag, hapah_diag : numpy.ndarray
+        (B, q) diagonals of R_{k-1}, H Q_{k-1} H^T and H A P_{k-1} A^T H^T.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        diag V_k (B, q) and lambda_k (B,).
+    """
+    g2 = gamma * gamma
+    v_new = g2 if first else (rho[:, None] * v_diag + g2) / (1.0 + rho[:, None])
+    n_diag = v_new - beta[:, None] * r_diag - hqh_diag
+    if obs is None:
+        v = v_new
+        tr_n = n_diag.sum(axis=1)
+        tr_m = hapah_diag.sum(axis=1)
+    else:
+        v = np.where(obs, v_new, v_diag)
+        tr_n = np.where(obs, n_diag, 0.0).sum(axis=1)
+        tr_m = np.where(obs, hapah_diag, 0.0).sum(axis=1)
+    ok = tr_m > 1e-300
+    ratio = np.divide(tr_n, tr_m, out=np.ones_like(tr_n), where=ok)
+    return v, np.minimum(np.maximum(ratio, 1.0), lam_max)
+
+
+def sage_husa_weight(alpha: np.ndarray | float, k: np.ndarray, form: str) -> np.ndarray:
+    """Weight of the Sage–Husa update: constant alpha, or d_k = (1 - b)/(1 - b^(k+1)).
+
+    Parameters
+    ----------
+    alpha : float or numpy.ndarray
+        Forgetting factor(s) in (0, 1), per run.
+    k : numpy.ndarray
+        Update counter per run, starting at 1 for the first update.
+    form : {"constant", "classical"}
+        Which weight.
+
+    Returns
+    -------
+    numpy.ndarray
+        Weight per run.
+    """
+    alpha = np.broadcast_to(np.asarray(alpha, float), np.shape(k))
+    if form == "constant":
+        return alpha.copy()
+    b = 1.0 - alpha
+    return (1.0 - b) / (1.0 - b ** (np.asarray(k, float) + 1.0))
+
+
+def _is_pd(m: np.ndarray) -> np.ndarray:
+    """Positive definiteness of each matrix of a stack by LAPACK's Cholesky (no exceptions)."""
+    return np.array([dpotrf(mi, lower=1, clean=0, overwrite_a=0)[1] == 0 for mi in m])
+
+
+def project_psd(m: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Symmetrise a stack of matrices and floor their eigenvalues at eps tr(M)/n.
+
+    Parameters
+    ----------
+    m : numpy.ndarray
+        (B, n, n) matrices.
+    eps : float
+        Relative eigenvalue floor.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        The projected matrices and a (B,) bool mask of those that were changed.
+
+    Notes
+    -----
+    A matrix is left alone when M - floor I is positive definite (a Cholesky test); otherwise
+    its eigenvalues below the floor are raised to it, M = V max(L, floor) V^T.
+    """
+    m = 0.5 * (m + m.transpose(0, 2, 1))
+    n = m.shape[1]
+    floor = eps * np.einsum("kii->k", m) / n
+    floor = np.where(floor > 0, floor, eps)
+    bad = ~_is_pd(m - floor[:, None, None] * np.eye(n))
+    if bad.any():
+        lb, vb = np.linalg.eigh(m[bad])
+        lb = np.maximum(lb, floor[bad][:, None])
+        m[bad] = (vb * lb[:, None, :]) @ vb.transpose(0, 2, 1)
+    return m, bad
+
+
+class ForecastMonitor:
+    """Causal forecast-error statistic for the threshold refresh policy (method.md §7).
+
+    At each step a new free-run forecast starts from the posterior with the model in force;
+    all active forecasts advance one step with their own start model and inputs and accumulate
+    squared errors against the (observed) measurements. When a forecast completes its horizon
+    of ``h`` steps, its relative Frobenius error enters a trailing mean over ``avg`` steps.
+
+    Parameters
+    ----------
+    batch, n : int
+        Number of runs and states.
+    h : int
+        Forecast horizon, steps.
+    avg : int
+        Trailing averaging window, steps.
+    """
+
+    def __init__(self, batch: int, n: int, h: int, avg: int) -> None:
+        self.h, self.avg = h, avg
+        self.x = np.zeros((batch, h, n))
+        self.a = np.zeros((batch, h, n, n))
+        self.bm: np.ndarray | None = None
+        self.num = np.zeros((batch, h))
+        self.den = np.zeros((batch, h))
+        self.age = np.full((batch, h), -1, dtype=int)  # -1: slot empty
+        self.slot = 0
+        self.errors = np.full((batch, avg), np.nan)
+        self.eslot = 0
+
+    def step(
+        self,
+        xhat: np.ndarray,
+        a: np.ndarray,
+        bmat: np.ndarray,
+        u_next: np.ndarray,
+        y_next: np.ndarray,
+        hmat: np.ndarray,
+    ) -> np.ndarray:
+        """Start a forecast from ``xhat`` and advance all; return the trailing mean error.
+
+        Parameters
+        ----------
+        xhat : numpy.ndarray
+            (B, n) posteriors at step k.
+        a, bmat : numpy.ndarray
+            (B, n, n), (B, n, m) models in force at step k (used by the new forecast).
+        u_next : numpy.ndarray
+            (B, m) inputs u_k (drive the step k -> k+1).
+        y_next : numpy.ndarray
+            (B, q) measurements y_{k+1} (NaN where missing).
+        hmat : numpy.ndarray
+            (q, n) observation matrix.
+
+        Returns
+        -------
+        numpy.ndarray
+            (B,) trailing mean of the completed forecasts' relative errors (NaN until the first
+            forecast completes).
+        """
+        if self.bm is None:
+            self.bm = np.zeros((xhat.shape[0], self.h) + bmat.shape[1:])
+        s = self.slot
+        self.x[:, s] = xhat
+        self.a[:, s] = a
+        self.bm[:, s] = bmat
+        self.num[:, s] = 0.0
+        self.den[:, s] = 0.0
+        self.age[:, s] = 0
+        self.slot = (s + 1) % self.h
+        active = self.age >= 0
+        self.x = np.einsum("khij,khj->khi", self.a, self.x) + np.einsum(
+            "khij,kj->khi", self.bm, u_next
+        )
+        obs = np.isfinite(y_next)
+        yv = np.where(obs, y_next, 0.0)
+        pred = np.einsum("qn,khn->khq", hmat, self.x) * obs[:, None, :]
+        self.num += np.where(active, ((pred - yv[:, None, :]) ** 2).sum(-1), 0.0)
+        self.den += np.where(active, (yv**2).sum(-1)[:, None], 0.0)
+        self.age = np.where(active, self.age + 1, self.age)
+        done = self.age == self.h
+        if done.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                e = np.sqrt(self.num / self.den)
+            e_done = np.where(done, e, np.nan)
+            completed = np.nanmax(np.where(done, e_done, -np.inf), axis=1)
+            has = done.any(axis=1)
+            self.errors[:, self.eslot] = np.where(has, completed, np.nan)
+            self.eslot = (self.eslot + 1) % self.avg
+            self.age = np.where(done, -1, self.age)
+        cnt = np.isfinite(self.errors).sum(axis=1)
+        tot = np.nansum(self.errors, axis=1)
+        return np.where(cnt > 0, tot / np.maximum(cnt, 1), np.nan)
