@@ -29,11 +29,26 @@ def run(args, tmp_path, module="workbench"):
     )
 
 
-def test_default_job_prints_the_statistics_table(tmp_path):
+def test_default_job_prints_the_table_4_comparison_and_saves_the_result(tmp_path):
     p = run([], tmp_path)
     assert p.returncode == 0, p.stderr
-    for name in ("PtfmSurge", "RotSpeed_dot", "Wind1VelX", "S5 (DLC2, segment A"):
-        assert name in p.stdout
+    for text in ("S5 (DLC2)", "measurement protocol, rank 6, L = 100, astkf", "PtfmHeave",
+                 "TTDspFA", "Overall (8)", "Overall (16)", "Kalman/Measure", "paper S6 Measure",
+                 "0.4469", "0.0808"):
+        assert text in p.stdout, text
+    saved = list((tmp_path / "exp").rglob("estimate.nc"))
+    assert len(saved) == 1
+    import xarray as xr
+
+    ds = xr.load_dataset(saved[0])
+    assert ds.attrs["protocol"] == "measurement" and "config" in ds.attrs
+    assert set(ds["estimator"].values) >= {"measure", "dmd_prior", "kf", "astkf", "rts"}
+
+
+def test_truth_protocol_is_labelled_optimistic(tmp_path):
+    p = run(["protocol=truth", "save=false"], tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "optimistic" in p.stdout and "truth protocol" in p.stdout
 
 
 @pytest.mark.parametrize(

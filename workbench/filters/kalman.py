@@ -62,8 +62,6 @@ class FilterSettings:
         R^ = e e^T + H P H^T with the post-fit residual e (Akhlaghi et al. 2017).
     eps : float
         Relative eigenvalue floor of the PSD projection.
-    refresh : {"every", "every_n", "threshold"}
-        Model refresh policy the filter asks of its model provider.
     threshold_k : float
         Threshold = mean + k std of the calibration forecast errors.
     horizon_s, average_s, calibration_s : float
@@ -82,7 +80,6 @@ class FilterSettings:
     q_form: str = "paper"
     psd_estimators: bool = False
     eps: float = 1e-6
-    refresh: str = "every"
     threshold_k: float = 3.0
     horizon_s: float = 1.0
     average_s: float = 2.0
@@ -101,10 +98,6 @@ class FilterSettings:
             raise ConfigError(f"weight must be 'constant' or 'classical', got {self.weight!r}.")
         if self.q_form not in ("paper", "consistent"):
             raise ConfigError(f"q_form must be 'paper' or 'consistent', got {self.q_form!r}.")
-        if self.refresh not in ("every", "every_n", "threshold"):
-            raise ConfigError(
-                f"unknown refresh policy {self.refresh!r}; expected every, every_n or threshold."
-            )
         if not (self.eps > 0):
             raise ConfigError(f"eps must be positive, got {self.eps!r}.")
         if not (
@@ -153,9 +146,12 @@ class FilterResult:
     counters : dict of numpy.ndarray
         Safeguard counts per run: ``psd_q``, ``psd_r`` (projections), ``lambda_capped``.
     P_post, P_prior : numpy.ndarray or None
-        (B, T, n, n) covariances of the runs in ``store_cov`` (for the RTS smoother).
+        (C, T, n, n) covariances of the runs ``cov_runs`` (``store_cov``; RTS smoothing).
     A_used, B_used : numpy.ndarray or None
-        (B, T, n, n), (B, T, n, m) models used at each step, for the runs in ``store_cov``.
+        (M, T, n, n), (M, T, n, m) models used at each step by the runs ``model_runs``
+        (``store_cov`` or ``store_models``).
+    cov_runs, model_runs : numpy.ndarray
+        Run indices of the rows of the stored covariances and models.
     Q_final, R_final, P_final : numpy.ndarray
         Final covariances.
     """
@@ -176,7 +172,8 @@ class FilterResult:
     Q_final: np.ndarray | None = None
     R_final: np.ndarray | None = None
     P_final: np.ndarray | None = None
-    extra: dict = field(default_factory=dict)
+    cov_runs: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    model_runs: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
 
 #: model callback: (step k, refresh mask (B,), posterior history (B, T, n)) -> (A, B) at k-1
@@ -198,6 +195,8 @@ def run_filters(
     dt: float,
     calibration_end: int | None = None,
     store_cov: np.ndarray | None = None,
+    threshold: np.ndarray | None = None,
+    store_models: np.ndarray | None = None,
 ) -> FilterResult:
     """Run a batch of filters over records.
 
@@ -226,6 +225,12 @@ def run_filters(
         Step at which the threshold rule's calibration ends (default start + calibration_s/dt).
     store_cov : numpy.ndarray of bool, optional
         (B,) runs whose covariances and models are stored (RTS smoothing).
+    threshold : numpy.ndarray of bool, optional
+        (B,) runs under the threshold refresh policy (method.md §7): they ask for a new model
+        only when their forecast error exceeds the calibrated threshold; the others ask at every
+        step (the provider applies ``every`` / ``every_n`` itself).
+    store_models : numpy.ndarray of bool, optional
+        (B,) runs whose models (A, B per step) are stored without covariances.
 
     Returns
     -------
@@ -250,8 +255,12 @@ def run_filters(
     consistent = np.array([s.q_form == "consistent" for s in settings])
     psd_est = np.array([s.psd_estimators for s in settings])
     eps = min(s.eps for s in settings)
-    thr = np.array([s.refresh == "threshold" for s in settings])
-    store = np.zeros(bsz, bool) if store_cov is None else np.asarray(store_cov, bool)
+    thr = np.zeros(bsz, bool) if threshold is None else np.asarray(threshold, bool)
+    cov_mask = np.zeros(bsz, bool) if store_cov is None else np.asarray(store_cov, bool)
+    mod_mask = cov_mask | (
+        np.zeros(bsz, bool) if store_models is None else np.asarray(store_models, bool)
+    )
+    cov_runs, model_runs = np.nonzero(cov_mask)[0], np.nonzero(mod_mask)[0]
 
     x = np.array(x0, float)
     p = np.array(p0, float)
@@ -275,9 +284,9 @@ def run_filters(
         "psd_r": np.zeros(bsz, int),
         "lambda_capped": np.zeros(bsz, int),
     }
-    ns = int(store.sum())
-    p_post = np.zeros((ns, t_len, n, n)) if ns else None
-    p_prior = np.zeros((ns, t_len, n, n)) if ns else None
+    nc, ns = cov_runs.size, model_runs.size
+    p_post = np.zeros((nc, t_len, n, n)) if nc else None
+    p_prior = np.zeros((nc, t_len, n, n)) if nc else None
     a_used = np.zeros((ns, t_len, n, n)) if ns else None
     b_used = None
     # threshold rule state
@@ -393,11 +402,12 @@ def run_filters(
                 term = np.where(psd_est[:, None, None], kggk, term)
             q_new, psd_q[:, k] = project_psd(one_minus_w * qm + w * term, eps)
             qm = q_new if all_q else np.where(aq[:, None, None], q_new, qm)
+        if nc:
+            p_post[:, k] = p[cov_runs]
+            p_prior[:, k] = pm[cov_runs]
         if ns:
-            p_post[:, k] = p[store]
-            p_prior[:, k] = pm[store]
-            a_used[:, k] = a[store]
-            b_used[:, k] = bmat[store]
+            a_used[:, k] = a[model_runs]
+            b_used[:, k] = bmat[model_runs]
         first = False
         k_upd += 1
         out_post[:, k] = x
@@ -435,6 +445,8 @@ def run_filters(
         Q_final=qm,
         R_final=rm,
         P_final=p,
+        cov_runs=cov_runs,
+        model_runs=model_runs,
     )
 
 

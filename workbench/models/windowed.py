@@ -482,6 +482,43 @@ class WindowedDMDc:
         )
 
 
+def identify_stack(
+    x_windows: np.ndarray, u_windows: np.ndarray, config: WindowConfig
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Identify models from a stack of arbitrary windows (e.g. filter posterior histories).
+
+    Parameters
+    ----------
+    x_windows : numpy.ndarray
+        (K, n, L) state windows (L snapshots each).
+    u_windows : numpy.ndarray
+        (K, m, L - 1) input windows.
+    config : WindowConfig
+        Rank, method, ridge, p, const_tol (length is taken from the arrays).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        A (K, n, n), B (K, n, m) and the dropped-input mask (K, m).
+    """
+    xw = np.asarray(x_windows, float)
+    uw = np.asarray(u_windows, float)
+    k, n, big_l = xw.shape
+    m = uw.shape[1]
+    spread = uw.max(axis=2) - uw.min(axis=2)
+    dropped = spread <= config.const_tol * np.maximum(1.0, np.abs(uw).max(axis=2))
+    a_out = np.zeros((k, n, n))
+    b_out = np.zeros((k, n, m))
+    for pattern in np.unique(dropped, axis=0):
+        sel = np.nonzero(np.all(dropped == pattern, axis=1))[0]
+        keep = np.nonzero(~pattern)[0]
+        omx = np.concatenate([xw[sel, :, :-1], uw[sel][:, keep], xw[sel, :, 1:]], axis=1)
+        res = _solve_batch(omx, config, n)
+        a_out[sel] = res["A"]
+        b_out[np.ix_(sel, np.arange(n), keep)] = res["B"]
+    return a_out, b_out, dropped
+
+
 def refresh_schedule(
     steps: np.ndarray, config: WindowConfig, triggers: np.ndarray | None = None
 ) -> np.ndarray:

@@ -1,0 +1,20 @@
+# Kalman filter variants (workbench.filters.FilterSettings), method.md §6-7. All variants in
+# `variants` run side by side (batched); `primary` is the one reported as "Kalman". The
+# constants below apply to every variant; the variants differ only in their switches
+# (kf: none, stf: fading factor, sage_husa: adaptive Q, astkf: both).
+primary: kf
+variants: [kf, stf, sage_husa, astkf]
+rho: 0.95           # forgetting factor of the innovation covariance V_k, (0, 1]
+beta: 1.0           # weakening factor, >= 1
+lambda_max: 10.0    # cap of the fading factor
+alpha: 0.05         # Sage-Husa forgetting factor, paper range 0.02-0.1
+weight: constant    # constant (paper) | classical (d_k)
+q_form: paper       # paper | consistent
+adapt_r: false      # Sage-Husa R adaptation (ablation only; R is known)
+psd_estimators: false
+eps: 1.0e-6         # relative eigenvalue floor of the PSD safeguard
+threshold_k: 3.0    # refresh threshold = mean + k std of the calibration forecast errors
+horizon_s: 1.0
+average_s: 2.0
+calibration_s: 10.0
+smoother: true      # add the RTS smoother of the kf variant (offline reference)

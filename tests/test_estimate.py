@@ -1,0 +1,107 @@
+"""The estimation experiment (workbench.estimate) and the metrics."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from workbench.data import SensorModel
+from workbench.errors import ConfigError
+from workbench.estimate import EstimationConfig, estimate
+from workbench.filters import PRESETS
+from workbench.metrics import error_share, overall_rmse, rmse
+from workbench.models.windowed import WindowConfig
+
+
+@pytest.fixture(scope="module")
+def s5():
+    return estimate("S5")
+
+
+def test_result_dataset_structure(s5):
+    assert list(s5["estimator"].values) == ["measure", "dmd_prior", "kf", "stf", "sage_husa",
+                                            "astkf", "rts"]
+    assert s5.sizes["variable"] == 16 and s5.sizes["step"] == 1600 and s5.sizes["horizon"] == 5
+    assert s5["estimate"].dims == ("sample", "estimator", "step", "variable")
+    for v in ("rmse", "rmse_physical", "rmse_overall", "error_share", "ratio_to_measure",
+              "forecast_error", "lambda_mean", "refresh_count", "freq_dmd"):
+        assert v in s5 and s5[v].attrs.get("long_name"), v
+    assert s5.attrs["protocol"] == "measurement" and "causal" in s5.attrs["protocol_note"]
+    assert '"rank": 6' in s5.attrs["settings"] and s5.attrs["primary_filter"] == "astkf"
+
+
+def test_measure_column_reproduces_the_papers_0447(s5):
+    over = float(s5["rmse_overall"].sel(sample="S5", estimator="measure", group="displacements"))
+    assert abs(over - 0.447) < 0.01
+    assert float(s5["ratio_to_measure"].sel(sample="S5", estimator="measure")) == 1.0
+
+
+def test_filters_beat_the_measurement_and_the_smoother_beats_the_filter(s5):
+    r = s5["ratio_to_measure"].sel(sample="S5")
+    for m in ("kf", "stf", "sage_husa", "astkf", "rts"):
+        assert float(r.sel(estimator=m)) < 0.8, m
+    assert float(r.sel(estimator="rts")) < float(r.sel(estimator="kf"))
+    # physical RMSE is the scaled one times the channel's scale
+    np.testing.assert_allclose(s5["rmse_physical"], s5["rmse"] * s5["scale_std"], rtol=1e-12)
+    share = s5["error_share"].sel(sample="S5", estimator="astkf").values[:8]
+    assert abs(share.sum() - 1) < 1e-12
+
+
+def test_batched_samples_equal_single_runs(s5):
+    both = estimate(["S6", "S5"])
+    np.testing.assert_allclose(both["rmse"].sel(sample="S5"), s5["rmse"].sel(sample="S5"),
+                               rtol=1e-10)
+
+
+def test_protocols_are_recorded_and_truth_is_labelled_optimistic():
+    cfg = EstimationConfig(protocol="truth", keep_series=False)
+    ds = estimate("S26", cfg)
+    assert ds.attrs["protocol"] == "truth" and "optimistic" in ds.attrs["protocol_note"]
+    assert "estimate" not in ds and "rmse" in ds
+    est = estimate("S26", dataclasses.replace(cfg, protocol="estimate"))
+    assert est.attrs["protocol"] == "estimate" and np.all(np.isfinite(est["rmse"].values[:, 2:]))
+
+
+def test_threshold_refresh_refreshes_less_than_every_step():
+    cfg = EstimationConfig(window=WindowConfig(refresh="threshold"), keep_series=False)
+    ds = estimate("S5", cfg)
+    n = ds["refresh_count"].sel(sample="S5", estimator="astkf").item()
+    assert 0 < n < 1600
+
+
+def test_partial_sensor_layout_estimates_unmeasured_states():
+    layout = ("PtfmSurge", "PtfmHeave", "PtfmPitch", "TTDspFA", "RotSpeed", "PtfmSway",
+              "PtfmRoll", "PtfmYaw")  # displacements only; rates unmeasured
+    ds = estimate("S26", EstimationConfig(protocol="truth", keep_series=False),
+                  sensors=SensorModel(layout=layout))
+    r = ds["rmse"].sel(sample="S26", estimator="kf")
+    rates = [v for v in ds["variable"].values if v.endswith("_dot")]
+    assert np.all(np.isnan(ds["rmse"].sel(sample="S26", estimator="measure",
+                                          variable=rates)))
+    assert np.all(r.sel(variable=rates).values < 1.0)  # the filter estimates unmeasured rates
+
+
+@pytest.mark.parametrize("kwargs,msg", [
+    (dict(protocol="oracle"), "unknown protocol"),
+    (dict(primary="ekf"), "is not among the variants"),
+    (dict(filters=(PRESETS["astkf"],)), "needs the 'kf' variant"),
+    (dict(history_s=1.0), "must cover one window"),
+])
+def test_bad_configuration(kwargs, msg):
+    with pytest.raises(ConfigError, match=msg):
+        EstimationConfig(**kwargs)
+
+
+def test_measurement_protocol_needs_every_state_measured():
+    with pytest.raises(ConfigError, match="needs every state measured"):
+        estimate("S1", sensors=SensorModel(layout=("PtfmHeave",)))
+
+
+def test_metrics_on_known_arrays():
+    truth = np.zeros((10, 3))
+    est = np.tile([1.0, 2.0, 0.0], (10, 1))
+    np.testing.assert_allclose(rmse(est, truth), [1.0, 2.0, 0.0])
+    assert overall_rmse(est, truth, slice(None)) == pytest.approx(np.sqrt(5 / 3))
+    np.testing.assert_allclose(error_share(est, truth, slice(None)), [0.2, 0.8, 0.0])

@@ -1,0 +1,634 @@
+"""One estimation experiment: sample(s) -> W-DMD identification -> filters -> metrics.
+
+:func:`estimate` is a pure function of its inputs (samples, :class:`EstimationConfig`, data
+source, sensor model): it loads the samples, scales them (method.md §1), identifies the
+windowed models (§5) under the chosen protocol, runs every requested filter variant (§6, §7)
+in one batch over all samples, smooths the KF run (RTS), and returns one ``xarray.Dataset``
+with the estimates and all metrics (§8) on labelled dimensions. No Hydra, no files.
+
+Protocols (what the windows are identified from; recorded on the result):
+
+* ``measurement`` (default, causal): the noisy measurements — only what a real digital twin
+  has. Dropouts are linearly interpolated for identification only.
+* ``estimate``: the filter's own posteriors (bootstrapped online, per run), measurements before
+  the filter starts.
+* ``truth``: the clean simulation states — the paper's apparent protocol; optimistic, and
+  labelled so on every output.
+
+Choices recorded with the result: the scaler is fitted on the noisy measurements of the 40 s
+analysis segment (method.md §1; a normalisation convention for reporting, as the paper's, not
+a causal estimate), unmeasured states are scaled by their truth (reporting only); the filters
+start when the first full window exists (``window`` snapshots into the history), with
+x^ = y, P0 = R0, Q0 = covariance of the first model's one-step residuals on its window,
+R0 = the known sensor noise in scaled units; the threshold policy calibrates on the history
+before the segment; metrics cover the analysis segment only.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+import xarray as xr
+
+from workbench import __version__
+from workbench.data import (
+    DT,
+    STATES,
+    BuiltinSource,
+    OpenFASTSource,
+    SensorModel,
+    get_sample,
+    input_matrix,
+    load_sample,
+    state_matrix,
+)
+from workbench.data.schema import DISPLACEMENTS, units
+from workbench.errors import ConfigError, DataError
+from workbench.filters import PRESETS, FilterSettings, rts_smooth, run_filters
+from workbench.filters.astkf import project_psd
+from workbench.metrics import error_share, forecast_skill, frequency_check, overall_rmse, rmse
+from workbench.models.dmdc import DMDcModel
+from workbench.models.windowed import WindowConfig, WindowedDMDc, identify_stack
+
+PROTOCOLS = ("measurement", "estimate", "truth")
+OPTIMISTIC = "optimistic: identified on clean simulation states (the paper's apparent protocol)"
+N_DISP = len(DISPLACEMENTS)
+
+
+@dataclass(frozen=True)
+class EstimationConfig:
+    """Complete settings of one experiment (all recorded on the result).
+
+    Parameters
+    ----------
+    window : WindowConfig
+        W-DMD settings (length, rank, method, refresh policy, ...); its ``source`` is set from
+        ``protocol``.
+    filters : tuple of FilterSettings
+        Filter variants run side by side (default: the four ablations with paper constants).
+    primary : str
+        Name of the variant reported as "Kalman" (and whose prior is the "DMD prior").
+    protocol : {"measurement", "estimate", "truth"}
+        Identification source (module docstring).
+    smoother : bool
+        Add the RTS smoother of the ``kf`` variant (needs ``kf`` among the filters).
+    history_s : float
+        Seconds of record before the analysis segment (windows, warm-up, calibration).
+    horizons_s : tuple of float
+        Forecast-skill horizons, s.
+    forecast_stride_s : float
+        Spacing of forecast start points in the segment, s.
+    keep_series : bool
+        Keep the truth and estimate time series in the result (else metrics only).
+    """
+
+    window: WindowConfig = field(default_factory=WindowConfig)
+    filters: tuple[FilterSettings, ...] = tuple(
+        PRESETS[k] for k in ("kf", "stf", "sage_husa", "astkf")
+    )
+    primary: str = "astkf"
+    protocol: str = "measurement"
+    smoother: bool = True
+    history_s: float = 20.0
+    horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
+    forecast_stride_s: float = 1.0
+    keep_series: bool = True
+
+    def __post_init__(self) -> None:
+        if self.protocol not in PROTOCOLS:
+            raise ConfigError(
+                f"unknown protocol {self.protocol!r}; expected one of {', '.join(PROTOCOLS)}."
+            )
+        names = [f.name for f in self.filters]
+        if len(set(names)) != len(names):
+            raise ConfigError(f"filter variant names must be unique, got {names}.")
+        if self.primary not in names:
+            raise ConfigError(
+                f"the primary filter {self.primary!r} is not among the variants {names}."
+            )
+        if self.smoother and "kf" not in names:
+            raise ConfigError("the RTS smoother needs the 'kf' variant among the filters.")
+        if self.window.source != self.protocol:
+            object.__setattr__(self, "window", replace(self.window, source=self.protocol))
+        need = (
+            self.window.length * DT
+            + max(f.calibration_s for f in self.filters)
+            + max(f.horizon_s for f in self.filters)
+            + 1.0
+        )
+        if self.window.refresh == "threshold" and self.history_s < need:
+            raise ConfigError(
+                f"the threshold policy needs history_s >= {need:.1f} s (window, "
+                f"calibration and horizon before the segment), got "
+                f"{self.history_s} s."
+            )
+        if self.history_s < self.window.length * DT:
+            raise ConfigError(
+                f"history_s ({self.history_s} s) must cover one window "
+                f"({self.window.length * DT:.2f} s)."
+            )
+
+    def to_dict(self) -> dict:
+        """Plain nested dict (provenance)."""
+        return asdict(self)
+
+
+@dataclass
+class _Prepared:
+    sample: str
+    ds: xr.Dataset
+    seg: np.ndarray  # bool (T,)
+    mean: np.ndarray
+    std: np.ndarray
+    xs: np.ndarray  # (T, n) scaled truth
+    ys: np.ndarray  # (T, n) scaled measurements (NaN if missing / unmeasured)
+    us: np.ndarray  # (T, m) scaled inputs
+    r_diag: np.ndarray  # (q,) known noise variance, scaled
+
+
+def _prepare(sample: str, source, sensors: SensorModel, history_s: float) -> _Prepared:
+    ds = load_sample(sample, source=source, sensors=sensors, history_s=history_s)
+    seg = ds["in_segment"].values.astype(bool)
+    x = state_matrix(ds, "truth")
+    y = state_matrix(ds, "measurement")
+    u = input_matrix(ds)
+    measured = np.array([s in sensors.measured for s in STATES])
+    mean, std = x[seg].mean(axis=0), x[seg].std(axis=0)  # unmeasured states: truth (reporting)
+    mean[measured] = np.nanmean(y[seg][:, measured], axis=0)
+    std[measured] = np.nanstd(y[seg][:, measured], axis=0)
+    if np.any(~(std > 0)):
+        j = int(np.argmax(~(std > 0)))
+        raise DataError(
+            f"cannot scale {STATES[j]!r} in {sample}: it is constant over the analysis segment."
+        )
+    um, us_ = u[seg].mean(axis=0), u[seg].std(axis=0)
+    us_ = np.where(us_ > 1e-12 * np.maximum(1.0, np.abs(um)), us_, 1.0)  # constant input
+    noise = np.array([ds[f"{s}_meas"].attrs["noise_std"] for s in sensors.measured])
+    r_diag = (noise / std[measured]) ** 2
+    return _Prepared(
+        sample, ds, seg, mean, std, (x - mean) / std, (y - mean) / std, (u - um) / us_, r_diag
+    )
+
+
+def _fill_gaps(y: np.ndarray) -> np.ndarray:
+    """Linear interpolation of NaN runs per channel (identification data only)."""
+    out = y.copy()
+    t = np.arange(y.shape[0])
+    for j in range(y.shape[1]):
+        bad = ~np.isfinite(out[:, j])
+        if bad.all():
+            raise DataError(f"channel {STATES[j]!r} has no measurements to identify from.")
+        if bad.any():
+            out[bad, j] = np.interp(t[bad], t[~bad], out[~bad, j])
+    return out
+
+
+class _Provider:
+    """Model callback for the filter engine: W-DMD models per run under the refresh policy."""
+
+    def __init__(
+        self, preps: list[_Prepared], run_sample: np.ndarray, cfg: EstimationConfig, start: int
+    ) -> None:
+        self.cfg = cfg
+        self.wc = cfg.window
+        self.run_sample = run_sample
+        self.start = start
+        big_l = self.wc.length
+        t_len = preps[0].xs.shape[0]
+        self.u = np.stack([p.us for p in preps])  # (S, T, m)
+        self.online = cfg.protocol == "estimate"
+        ids = []
+        for p in preps:
+            ids.append(p.xs if cfg.protocol == "truth" else _fill_gaps(p.ys))
+        self.id_data = np.stack(ids)  # (S, T, n) identification data (estimate: history only)
+        n = self.id_data.shape[2]
+        bsz = run_sample.size
+        self.current = np.full(bsz, big_l - 1)
+        if self.online:
+            self.hist = self.id_data[run_sample].copy()  # per run, overwritten by posteriors
+            self.a = np.zeros((bsz, n, n))
+            self.b = np.zeros((bsz, n, self.u.shape[2]))
+            self._identify_runs(np.arange(bsz), start)
+        else:
+            ends = np.arange(big_l - 1, t_len - 1)
+            a_all = np.zeros((len(preps), t_len, n, n))
+            b_all = np.zeros((len(preps), t_len, n, self.u.shape[2]))
+            self.dropped = np.zeros((len(preps), t_len, self.u.shape[2]), bool)
+            for s, data in enumerate(self.id_data):
+                w = WindowedDMDc(data.T, self.u[s].T, self.wc, DT)
+                ms = w.identify(ends)
+                a_all[s, ends] = ms.A
+                b_all[s, ends] = ms.B
+                self.dropped[s, ends] = ms.dropped
+            self.a_all, self.b_all = a_all, b_all
+        self.refreshes = np.zeros(bsz, int)
+
+    def _identify_runs(self, runs: np.ndarray, k: int) -> None:
+        big_l = self.wc.length
+        xw = self.hist[runs, k - big_l : k].transpose(0, 2, 1)  # (K, n, L) ending at k-1
+        uw = self.u[self.run_sample[runs], k - big_l : k - 1].transpose(0, 2, 1)
+        a, b, _ = identify_stack(xw, uw, self.wc)
+        self.a[runs] = a
+        self.b[runs] = b
+
+    def model(self, s: int, end: int) -> DMDcModel:
+        """The precomputed model of sample ``s`` identified on the window ending at ``end``."""
+        a, b = self.a_all[s, end], self.b_all[s, end]
+        r = self.wc.rank
+        return DMDcModel(
+            A=a,
+            B=b,
+            A_tilde=np.zeros((r, r)),
+            B_tilde=np.zeros((r, b.shape[1])),
+            U_hat=np.zeros((a.shape[0], r)),
+            rank=r,
+            method=self.wc.method,
+            p=0,
+            ridge=self.wc.ridge,
+            dropped=np.zeros(b.shape[1], bool),
+            cond_omega=np.nan,
+            sigma_omega=np.array([]),
+            sigma_xp=np.array([]),
+            dt=DT,
+        )
+
+    def __call__(self, k: int, want: np.ndarray, post: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        policy = self.wc.refresh
+        if policy == "every":
+            refresh = np.ones(want.size, bool)
+        elif policy == "every_n":
+            refresh = np.full(want.size, (k - self.start) % self.wc.every_n == 0)
+        else:
+            refresh = want.copy()
+        if k == self.start:
+            refresh[:] = True
+        if self.online:
+            if k - 1 >= self.start:
+                self.hist[:, k - 1] = post[:, k - 1]
+            runs = np.nonzero(refresh)[0]
+            if runs.size and k > self.start:
+                self._identify_runs(runs, k)
+            self.refreshes += refresh
+            return self.a, self.b
+        self.current = np.where(refresh, k - 1, self.current)
+        self.refreshes += refresh
+        s = self.run_sample
+        return self.a_all[s, self.current], self.b_all[s, self.current]
+
+
+def _residual_cov(
+    data: np.ndarray, u: np.ndarray, a: np.ndarray, b: np.ndarray, end: int, length: int
+) -> np.ndarray:
+    x = data[end - length + 1 : end + 1]
+    uu = u[end - length + 1 : end]
+    res = x[1:] - (x[:-1] @ a.T + uu @ b.T)
+    return np.cov(res.T)
+
+
+def estimate(
+    samples: str | list[str],
+    config: EstimationConfig | None = None,
+    *,
+    source: BuiltinSource | OpenFASTSource | None = None,
+    sensors: SensorModel | None = None,
+    progress=None,
+) -> xr.Dataset:
+    """Run the estimation experiment on one sample or a list (batched).
+
+    Parameters
+    ----------
+    samples : str or list of str
+        Sample ids (``"S5"``, ...).
+    config : EstimationConfig, optional
+        Settings (default: rank 6, L = 100, the four filters with ASTKF primary, RTS,
+        measurement protocol).
+    source : BuiltinSource or OpenFASTSource, optional
+        Data source (default: the built-in simulator).
+    sensors : SensorModel, optional
+        Sensor model (default: sigma = 0.5 normalized, every state measured).
+    progress : callable, optional
+        ``progress(message)`` called as samples are prepared (e.g. a log function).
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions ``sample``, ``estimator`` (measure, dmd_prior, the filter variants, rts; not
+        called ``method`` because xarray's ``sel`` reserves that keyword), ``variable`` (16
+        states), ``step`` (segment steps),
+        ``horizon``, ``group``; estimates (scaled units), RMSE (scaled and physical), overall
+        RMSE (8 displacement channels and all 16), error shares, ratio to the measurement,
+        forecast skill, filter diagnostics, frequency check; every setting in the attributes.
+    """
+    cfg = config or EstimationConfig()
+    sensors = sensors or SensorModel()
+    ids = [samples] if isinstance(samples, str) else list(samples)
+    if not ids:
+        raise ConfigError("no samples given.")
+    ids = [get_sample(s).sample for s in ids]
+    if cfg.protocol in ("measurement", "estimate") and len(sensors.measured) < len(STATES):
+        raise ConfigError(
+            f"the {cfg.protocol} protocol identifies a {len(STATES)}-state model "
+            "from measurements, which needs every state measured; use "
+            "protocol=truth with a partial sensor layout."
+        )
+    preps = []
+    for s in ids:
+        if progress is not None:
+            progress(f"preparing {s}")
+        preps.append(_prepare(s, source, sensors, cfg.history_s))
+    t_len = preps[0].xs.shape[0]
+    if any(p.xs.shape[0] != t_len for p in preps):
+        raise DataError("samples have records of different lengths; use one source and history.")
+    n = len(STATES)
+    measured = np.array([s in sensors.measured for s in STATES])
+    h = np.eye(n)[measured]
+    q = h.shape[0]
+    names = [f.name for f in cfg.filters]
+    n_s, n_f = len(ids), len(cfg.filters)
+    run_sample = np.repeat(np.arange(n_s), n_f)
+    run_filter = np.tile(np.arange(n_f), n_s)
+    big_l = cfg.window.length
+    start = big_l  # first prior: the window ending at L-1 exists
+    seg_start = int(np.argmax(preps[0].seg))
+    if progress is not None:
+        progress(
+            f"identifying W-DMD models ({cfg.protocol} protocol, rank {cfg.window.rank}, "
+            f"L = {big_l})"
+        )
+    prov = _Provider(preps, run_sample, cfg, start)
+    # initial conditions per run
+    x0 = np.zeros((run_sample.size, n))
+    p0 = np.zeros((run_sample.size, n, n))
+    q0 = np.zeros((run_sample.size, n, n))
+    r0 = np.zeros((run_sample.size, q, q))
+    for i, s in enumerate(run_sample):
+        p = preps[s]
+        x0[i] = np.nan_to_num(p.ys[start - 1])
+        pd = np.ones(n)
+        pd[measured] = p.r_diag
+        p0[i] = np.diag(pd)
+        r0[i] = np.diag(p.r_diag)
+        if prov.online:
+            a_first, b_first = prov.a[i], prov.b[i]
+        else:
+            a_first, b_first = prov.a_all[s, start - 1], prov.b_all[s, start - 1]
+        q0[i] = _residual_cov(prov.id_data[s], p.us, a_first, b_first, start - 1, big_l)
+    q0, _ = project_psd(q0, 1e-6)
+    y = np.stack([p.ys[:, measured] for p in preps])[run_sample]
+    u = np.stack([p.us for p in preps])[run_sample]
+    kf_runs = run_filter == names.index("kf") if "kf" in names else np.zeros(run_sample.size, bool)
+    prim = run_filter == names.index(cfg.primary)
+    if progress is not None:
+        progress(f"filtering {n_s} sample(s) x {n_f} variant(s)")
+    res = run_filters(
+        y,
+        u,
+        h,
+        [cfg.filters[f] for f in run_filter],
+        prov,
+        x0=x0,
+        p0=p0,
+        q0=q0,
+        r0=r0,
+        start=start,
+        dt=DT,
+        calibration_end=seg_start,
+        store_cov=kf_runs & cfg.smoother,
+        threshold=np.full(run_sample.size, cfg.window.refresh == "threshold"),
+        store_models=prim,
+    )
+    # --- assemble estimates over the segment
+    seg = preps[0].seg
+    steps = np.nonzero(seg)[0]
+    methods = ["measure", "dmd_prior", *names] + (["rts"] if cfg.smoother else [])
+    truth = np.stack([p.xs[seg] for p in preps])  # (S, Tseg, n)
+    est = np.full((n_s, len(methods), steps.size, n), np.nan)
+    est[:, 0] = np.stack([p.ys[seg] for p in preps])
+    for i in range(run_sample.size):
+        s, f = run_sample[i], run_filter[i]
+        est[s, 2 + f] = res.x_post[i, seg]
+        if prim[i]:
+            est[s, 1] = res.x_prior[i, seg]
+    if cfg.smoother:
+        rows = np.nonzero(np.isin(res.model_runs, res.cov_runs))[0]
+        xs_s, _ = rts_smooth(
+            res.x_post[res.cov_runs],
+            res.x_prior[res.cov_runs],
+            res.P_post,
+            res.P_prior,
+            res.A_used[rows],
+            start,
+        )
+        for j, i in enumerate(res.cov_runs):
+            est[run_sample[i], methods.index("rts")] = xs_s[j, seg]
+    # --- metrics
+    disp = np.arange(N_DISP)
+    r_scaled = rmse(est, truth[:, None])  # (S, M, n)
+    std = np.stack([p.std for p in preps])
+    r_phys = r_scaled * std[:, None, :]
+    overall = np.stack(
+        [overall_rmse(est, truth[:, None], disp), overall_rmse(est, truth[:, None], slice(None))],
+        axis=-1,
+    )  # (S, M, 2)
+    shares = np.full_like(r_scaled, np.nan)
+    shares[..., :N_DISP] = error_share(est, truth[:, None], disp)
+    ratio = overall[..., 0] / overall[:, :1, 0]
+    # forecast skill of the primary filter from its posteriors, with the model in force
+    horizons = np.array([int(round(hs / DT)) for hs in cfg.horizons_s])
+    stride = max(1, int(round(cfg.forecast_stride_s / DT)))
+    starts = np.arange(seg_start, t_len - horizons.max() - 1, stride)
+    fskill = np.full((n_s, horizons.size), np.nan)
+    prim_rows = {int(r): j for j, r in enumerate(res.model_runs)}
+    for i in np.nonzero(prim)[0]:
+        s = run_sample[i]
+        j = prim_rows[int(i)]
+        mods = [_ModelAt(res.A_used[j, k + 1], res.B_used[j, k + 1]) for k in starts]
+        fskill[s] = forecast_skill(
+            mods, res.x_post[i, starts], preps[s].us, preps[s].xs, starts, horizons
+        )
+    # filter diagnostics per (sample, method)
+    diag_names = (
+        "lambda_mean",
+        "lambda_max",
+        "nis_mean",
+        "refresh_count",
+        "psd_q_count",
+        "psd_r_count",
+        "lambda_capped_count",
+    )
+    diags = {d: np.full((n_s, len(methods)), np.nan) for d in diag_names}
+    for i in range(run_sample.size):
+        s, m = run_sample[i], 2 + run_filter[i]
+        lam = res.lam[i, seg]
+        diags["lambda_mean"][s, m] = lam.mean()
+        diags["lambda_max"][s, m] = lam.max()
+        diags["nis_mean"][s, m] = np.nanmean(res.nis[i, seg] / res.n_obs[i, seg])
+        diags["refresh_count"][s, m] = res.refreshed[i, seg].sum()
+        diags["psd_q_count"][s, m] = res.counters["psd_q"][i]
+        diags["psd_r_count"][s, m] = res.counters["psd_r"][i]
+        diags["lambda_capped_count"][s, m] = res.counters["lambda_capped"][i]
+    heave = STATES.index("PtfmHeave")
+    freq = np.array(
+        [
+            [
+                getattr(frequency_check(p.xs[seg].T, DT, heave), k)
+                for k in ("omega_dmd", "omega_fft", "omega_welch")
+            ]
+            for p in preps
+        ]
+    )
+    # --- dataset
+    var_units = [units(v) for v in STATES]
+    coords = {
+        "sample": ("sample", ids),
+        "estimator": (
+            "estimator",
+            methods,
+            {
+                "long_name": "estimator: the paper's columns (measure, DMD prior, Kalman "
+                "variants) and the RTS smoother"
+            },
+        ),
+        "variable": ("variable", list(STATES), {"long_name": "state variable"}),
+        "variable_units": ("variable", var_units, {"long_name": "physical unit of the variable"}),
+        "group": ("group", ["displacements", "all"], {"long_name": "channels of an overall RMSE"}),
+        "horizon": (
+            "horizon",
+            np.asarray(cfg.horizons_s, float),
+            {"units": "s", "long_name": "forecast horizon"},
+        ),
+        "dlc": ("sample", [get_sample(s).dlc for s in ids]),
+        "segment": ("sample", [get_sample(s).segment for s in ids]),
+    }
+    scaled = {"units": "1", "scaling": "per-channel z-score of the noisy segment measurements"}
+    dv = {
+        "rmse": (
+            ("sample", "estimator", "variable"),
+            r_scaled,
+            {**scaled, "long_name": "RMSE per state (normalized units)"},
+        ),
+        "rmse_physical": (
+            ("sample", "estimator", "variable"),
+            r_phys,
+            {"units": "see variable_units", "long_name": "RMSE per state in physical units"},
+        ),
+        "rmse_overall": (
+            ("sample", "estimator", "group"),
+            overall,
+            {**scaled, "long_name": "overall RMSE (8 displacement channels, or all 16 states)"},
+        ),
+        "error_share": (
+            ("sample", "estimator", "variable"),
+            shares,
+            {"units": "1", "long_name": "squared-error share over the 8 displacement channels"},
+        ),
+        "ratio_to_measure": (
+            ("sample", "estimator"),
+            ratio,
+            {
+                "units": "1",
+                "long_name": "overall RMSE (displacements) / that of the raw measurement",
+            },
+        ),
+        "forecast_error": (
+            ("sample", "horizon"),
+            fskill,
+            {
+                "units": "percent",
+                "long_name": f"relative forecast error of "
+                f"free runs from the {cfg.primary} posterior, with the model in "
+                "force",
+            },
+        ),
+        "scale_mean": (
+            ("sample", "variable"),
+            np.stack([p.mean for p in preps]),
+            {"units": "see variable_units", "long_name": "scaler mean"},
+        ),
+        "scale_std": (
+            ("sample", "variable"),
+            std,
+            {"units": "see variable_units", "long_name": "scaler standard deviation"},
+        ),
+        "freq_dmd": (
+            ("sample",),
+            freq[:, 0],
+            {"units": "rad/s", "long_name": "dominant DMD frequency of heave (segment, full rank)"},
+        ),
+        "freq_fft": (("sample",), freq[:, 1], {"units": "rad/s", "long_name": "FFT peak of heave"}),
+        "freq_welch": (
+            ("sample",),
+            freq[:, 2],
+            {"units": "rad/s", "long_name": "Welch peak of heave"},
+        ),
+    }
+    for d in diag_names:
+        dv[d] = (
+            ("sample", "estimator"),
+            diags[d],
+            {"units": "1", "long_name": d.replace("_", " ")},
+        )
+    if cfg.keep_series:
+        coords["step"] = ("step", np.arange(steps.size), {"long_name": "step in the segment"})
+        times = np.stack([p.ds["time"].values[seg] for p in preps])
+        dv["time"] = (("sample", "step"), times, {"units": "s", "long_name": "simulation time"})
+        dv["truth"] = (("sample", "step", "variable"), truth, {**scaled, "long_name": "true state"})
+        dv["estimate"] = (
+            ("sample", "estimator", "step", "variable"),
+            est,
+            {**scaled, "long_name": "estimate of the state"},
+        )
+    out = xr.Dataset(dv, coords=coords)
+    settings = cfg.to_dict()
+    out.attrs.update(
+        {
+            "title": "W-DMD + Kalman state estimation",
+            "Conventions": "CF-1.10",
+            "protocol": cfg.protocol,
+            "protocol_note": OPTIMISTIC
+            if cfg.protocol == "truth"
+            else (
+                "causal: identified on the noisy measurements"
+                if cfg.protocol == "measurement"
+                else "causal: identified on the filter's own posteriors"
+            ),
+            "primary_filter": cfg.primary,
+            "rank": cfg.window.rank,
+            "window": cfg.window.length,
+            "dmdc_method": cfg.window.method,
+            "refresh": cfg.window.refresh,
+            "alpha": float(dict((f.name, f.alpha) for f in cfg.filters)[cfg.primary]),
+            "settings": json.dumps(settings, default=str),
+            "sensor_model": preps[0].ds.attrs.get("sensor_model", ""),
+            "source": preps[0].ds.attrs.get("source", ""),
+            "generator_version": str(
+                preps[0].ds.attrs.get("generator_version", preps[0].ds.attrs.get("generator", ""))
+            ),
+            "noise_seeds": json.dumps({p.sample: int(p.ds.attrs["noise_seed"]) for p in preps}),
+            "workbench_version": __version__,
+            "dt": DT,
+            "start_step": start,
+            "segment_start_step": seg_start,
+        }
+    )
+    return out
+
+
+@dataclass(frozen=True)
+class _ModelAt:
+    """Minimal (A, B) holder accepted by :func:`workbench.metrics.forecast_skill`."""
+
+    A: np.ndarray
+    B: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return self.A.shape[0]
+
+    @property
+    def m(self) -> int:
+        """Input dimension."""
+        return self.B.shape[1]
