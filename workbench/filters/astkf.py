@@ -126,9 +126,10 @@ def project_psd(m: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
     """
     m = 0.5 * (m + m.transpose(0, 2, 1))
     n = m.shape[1]
-    floor = eps * np.einsum("kii->k", m) / n
-    floor = np.where(floor > 0, floor, eps)
-    bad = ~_is_pd(m - floor[:, None, None] * np.eye(n))
+    floor = np.maximum(eps * np.einsum("kii->k", m) / n, eps * 1e-12)
+    shifted = m.copy()
+    np.einsum("kii->ki", shifted)[...] -= floor[:, None]
+    bad = ~_is_pd(shifted)
     if bad.any():
         lb, vb = np.linalg.eigh(m[bad])
         lb = np.maximum(lb, floor[bad][:, None])

@@ -312,6 +312,7 @@ def run_filters(
     one_minus_w = 1.0 - w
     psd_q = np.zeros((bsz, t_len), bool)
     psd_r = np.zeros((bsz, t_len), bool)
+    all_obs = np.isfinite(y).all(axis=(0, 2))  # steps at which every run observes every row
     for k in range(start, t_len):
         a, bmat = models(k, want, out_post)
         refreshed[:, k] = want
@@ -322,8 +323,8 @@ def run_filters(
         apa = a @ p @ a.transpose(0, 2, 1)
         # 2 innovation (observed rows only)
         yk = y[:, k]
-        obs = np.isfinite(yk)
-        full = bool(obs.all())
+        full = bool(all_obs[k])
+        obs = None if full else np.isfinite(yk)
         plain = full and h_eye
         if full:
             hm = hb
