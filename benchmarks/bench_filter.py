@@ -41,10 +41,19 @@ def _ours(a, b, q, r, y, u, name, batch, steps):
     yb = np.repeat(y[None, :steps], batch, 0)
     ub = np.repeat(u[None, :steps], batch, 0)
     t = time.perf_counter()
-    run_filters(yb, ub, np.eye(n), [PRESETS[name]] * batch, fixed_model(a, b),
-                x0=np.zeros((batch, n)), p0=np.repeat(np.eye(n)[None], batch, 0),
-                q0=np.repeat(q[None], batch, 0), r0=np.repeat(r[None], batch, 0), start=1,
-                dt=0.025)
+    run_filters(
+        yb,
+        ub,
+        np.eye(n),
+        [PRESETS[name]] * batch,
+        fixed_model(a, b),
+        x0=np.zeros((batch, n)),
+        p0=np.repeat(np.eye(n)[None], batch, 0),
+        q0=np.repeat(q[None], batch, 0),
+        r0=np.repeat(r[None], batch, 0),
+        start=1,
+        dt=0.025,
+    )
     return (time.perf_counter() - t) / (steps - 1) * 1e6
 
 
@@ -66,8 +75,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     a, b, q, r, y, u = _system()
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
-          f"{platform.python_version()}, numpy {np.__version__}; 16 states, 16 measurements")
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}, numpy {np.__version__}; 16 states, 16 measurements"
+    )
     fp = min(_filterpy(a, b, q, r, y, u, args.steps) for _ in range(args.repeat))
     kf1 = min(_ours(a, b, q, r, y, u, "kf", 1, args.steps) for _ in range(args.repeat))
     as1 = min(_ours(a, b, q, r, y, u, "astkf", 1, args.steps) for _ in range(args.repeat))
@@ -79,8 +90,10 @@ def main() -> None:
             continue
         steps = max(200, args.steps // max(1, bs // 32))
         t = min(_ours(a, b, q, r, y, u, "astkf", bs, steps) for _ in range(args.repeat))
-        print(f"ASTKF batched x{bs:<4d}      {t / bs:7.2f} us per run-step  "
-              f"({as1 / (t / bs):.1f} x cheaper than unbatched; goal >= 5)")
+        print(
+            f"ASTKF batched x{bs:<4d}      {t / bs:7.2f} us per run-step  "
+            f"({as1 / (t / bs):.1f} x cheaper than unbatched; goal >= 5)"
+        )
 
 
 if __name__ == "__main__":

@@ -32,9 +32,18 @@ def run(args, tmp_path, module="workbench"):
 def test_default_job_prints_the_table_4_comparison_and_saves_the_result(tmp_path):
     p = run([], tmp_path)
     assert p.returncode == 0, p.stderr
-    for text in ("S5 (DLC2)", "measurement protocol, rank 6, L = 100, astkf", "PtfmHeave",
-                 "TTDspFA", "Overall (8)", "Overall (16)", "Kalman/Measure", "paper S6 Measure",
-                 "0.4469", "0.0808"):
+    for text in (
+        "S5 (DLC2)",
+        "measurement protocol, rank 6, L = 100, astkf",
+        "PtfmHeave",
+        "TTDspFA",
+        "Overall (8)",
+        "Overall (16)",
+        "Kalman/Measure",
+        "paper S6 Measure",
+        "0.4469",
+        "0.0808",
+    ):
         assert text in p.stdout, text
     saved = list((tmp_path / "exp").rglob("estimate.nc"))
     assert len(saved) == 1

@@ -21,12 +21,28 @@ def s5():
 
 
 def test_result_dataset_structure(s5):
-    assert list(s5["estimator"].values) == ["measure", "dmd_prior", "kf", "stf", "sage_husa",
-                                            "astkf", "rts"]
+    assert list(s5["estimator"].values) == [
+        "measure",
+        "dmd_prior",
+        "kf",
+        "stf",
+        "sage_husa",
+        "astkf",
+        "rts",
+    ]
     assert s5.sizes["variable"] == 16 and s5.sizes["step"] == 1600 and s5.sizes["horizon"] == 5
     assert s5["estimate"].dims == ("sample", "estimator", "step", "variable")
-    for v in ("rmse", "rmse_physical", "rmse_overall", "error_share", "ratio_to_measure",
-              "forecast_error", "lambda_mean", "refresh_count", "freq_dmd"):
+    for v in (
+        "rmse",
+        "rmse_physical",
+        "rmse_overall",
+        "error_share",
+        "ratio_to_measure",
+        "forecast_error",
+        "lambda_mean",
+        "refresh_count",
+        "freq_dmd",
+    ):
         assert v in s5 and s5[v].attrs.get("long_name"), v
     assert s5.attrs["protocol"] == "measurement" and "causal" in s5.attrs["protocol_note"]
     assert '"rank": 6' in s5.attrs["settings"] and s5.attrs["primary_filter"] == "astkf"
@@ -51,8 +67,9 @@ def test_filters_beat_the_measurement_and_the_smoother_beats_the_filter(s5):
 
 def test_batched_samples_equal_single_runs(s5):
     both = estimate(["S6", "S5"])
-    np.testing.assert_allclose(both["rmse"].sel(sample="S5"), s5["rmse"].sel(sample="S5"),
-                               rtol=1e-10)
+    np.testing.assert_allclose(
+        both["rmse"].sel(sample="S5"), s5["rmse"].sel(sample="S5"), rtol=1e-10
+    )
 
 
 def test_protocols_are_recorded_and_truth_is_labelled_optimistic():
@@ -72,23 +89,36 @@ def test_threshold_refresh_refreshes_less_than_every_step():
 
 
 def test_partial_sensor_layout_estimates_unmeasured_states():
-    layout = ("PtfmSurge", "PtfmHeave", "PtfmPitch", "TTDspFA", "RotSpeed", "PtfmSway",
-              "PtfmRoll", "PtfmYaw")  # displacements only; rates unmeasured
-    ds = estimate("S26", EstimationConfig(protocol="truth", keep_series=False),
-                  sensors=SensorModel(layout=layout))
+    layout = (
+        "PtfmSurge",
+        "PtfmHeave",
+        "PtfmPitch",
+        "TTDspFA",
+        "RotSpeed",
+        "PtfmSway",
+        "PtfmRoll",
+        "PtfmYaw",
+    )  # displacements only; rates unmeasured
+    ds = estimate(
+        "S26",
+        EstimationConfig(protocol="truth", keep_series=False),
+        sensors=SensorModel(layout=layout),
+    )
     r = ds["rmse"].sel(sample="S26", estimator="kf")
     rates = [v for v in ds["variable"].values if v.endswith("_dot")]
-    assert np.all(np.isnan(ds["rmse"].sel(sample="S26", estimator="measure",
-                                          variable=rates)))
+    assert np.all(np.isnan(ds["rmse"].sel(sample="S26", estimator="measure", variable=rates)))
     assert np.all(r.sel(variable=rates).values < 1.0)  # the filter estimates unmeasured rates
 
 
-@pytest.mark.parametrize("kwargs,msg", [
-    (dict(protocol="oracle"), "unknown protocol"),
-    (dict(primary="ekf"), "is not among the variants"),
-    (dict(filters=(PRESETS["astkf"],)), "needs the 'kf' variant"),
-    (dict(history_s=1.0), "must cover one window"),
-])
+@pytest.mark.parametrize(
+    "kwargs,msg",
+    [
+        (dict(protocol="oracle"), "unknown protocol"),
+        (dict(primary="ekf"), "is not among the variants"),
+        (dict(filters=(PRESETS["astkf"],)), "needs the 'kf' variant"),
+        (dict(history_s=1.0), "must cover one window"),
+    ],
+)
 def test_bad_configuration(kwargs, msg):
     with pytest.raises(ConfigError, match=msg):
         EstimationConfig(**kwargs)
@@ -105,3 +135,24 @@ def test_metrics_on_known_arrays():
     np.testing.assert_allclose(rmse(est, truth), [1.0, 2.0, 0.0])
     assert overall_rmse(est, truth, slice(None)) == pytest.approx(np.sqrt(5 / 3))
     np.testing.assert_allclose(error_share(est, truth, slice(None)), [0.2, 0.8, 0.0])
+
+
+@pytest.mark.parametrize("protocol", ["measurement", "estimate"])
+def test_reduced_coordinates_at_full_rank_equal_full_coordinates(protocol):
+    # an orthogonal change of coordinates (U^ square) must not change any estimate: checks the
+    # carry-over z <- T z, P <- T P T^T, Q <- T Q T^T at every refresh, and the RTS pass
+    window = WindowConfig(rank=16, refresh="every_n", every_n=40)
+    full = estimate("S13", EstimationConfig(protocol=protocol, window=window, keep_series=False))
+    red = estimate(
+        "S13",
+        EstimationConfig(
+            protocol=protocol, window=window, keep_series=False, coordinates="reduced"
+        ),
+    )
+    np.testing.assert_allclose(red["rmse"].values, full["rmse"].values, rtol=1e-7, atol=1e-10)
+
+
+def test_reduced_coordinates_at_rank_6_run_and_stay_in_the_subspace():
+    ds = estimate("S5", EstimationConfig(coordinates="reduced"))
+    assert np.all(np.isfinite(ds["rmse"].values[:, 1:]))
+    assert '"coordinates": "reduced"' in ds.attrs["settings"]

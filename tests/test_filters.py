@@ -38,10 +38,20 @@ def simulate(a, b, q, r, steps, seed=1, h=None):
 def run_one(y, u, a, b, q, r, settings, h=None, x0=None, p0=None, store=False):
     n = a.shape[0]
     h = np.eye(n) if h is None else h
-    res = run_filters(y[None], u[None], h, [settings], fixed_model(a, b),
-                      x0=(np.zeros(n) if x0 is None else x0)[None],
-                      p0=(np.eye(n) if p0 is None else p0)[None], q0=q[None], r0=r[None],
-                      start=1, dt=0.025, store_cov=np.array([store]))
+    res = run_filters(
+        y[None],
+        u[None],
+        h,
+        [settings],
+        fixed_model(a, b),
+        x0=(np.zeros(n) if x0 is None else x0)[None],
+        p0=(np.eye(n) if p0 is None else p0)[None],
+        q0=q[None],
+        r0=r[None],
+        start=1,
+        dt=0.025,
+        store_cov=np.array([store]),
+    )
     return res
 
 

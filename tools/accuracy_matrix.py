@@ -35,14 +35,18 @@ def main() -> None:
     paper_ratio = np.array([t3[s]["kalman"] / t3[s]["measure"] for s in ids])
     results = {}
     for prot, ridge in RUNS:
-        cfg = EstimationConfig(protocol=prot, keep_series=False,
-                               window=WindowConfig(rank=6, ridge=ridge))
+        cfg = EstimationConfig(
+            protocol=prot, keep_series=False, window=WindowConfig(rank=6, ridge=ridge)
+        )
         t0 = time.perf_counter()
         ds = estimate(ids, cfg)
-        con.print(f"{prot} (ridge {ridge:g}): {len(ids)} samples in "
-                  f"{time.perf_counter() - t0:.1f} s")
-        results[(prot, ridge)] = {f: ds["ratio_to_measure"].sel(estimator=f).values
-                                  for f in FILTERS + ("rts", "dmd_prior")}
+        con.print(
+            f"{prot} (ridge {ridge:g}): {len(ids)} samples in {time.perf_counter() - t0:.1f} s"
+        )
+        results[(prot, ridge)] = {
+            f: ds["ratio_to_measure"].sel(estimator=f).values
+            for f in FILTERS + ("rts", "dmd_prior")
+        }
     tab = Table(title="Filter / Measure overall RMSE (8 displacement channels), rank 6, L = 100")
     for col in ("sample", "DLC", "paper"):
         tab.add_column(col, justify="right" if col == "paper" else "left")
@@ -55,14 +59,18 @@ def main() -> None:
             row += [f"{results[key][f][i]:.3f}" for f in FILTERS]
         tab.add_row(*row)
     con.print(tab)
-    con.print(f"paper (ASTKF): mean {paper_ratio.mean():.3f}, range {paper_ratio.min():.3f}-"
-              f"{paper_ratio.max():.3f}")
+    con.print(
+        f"paper (ASTKF): mean {paper_ratio.mean():.3f}, range {paper_ratio.min():.3f}-"
+        f"{paper_ratio.max():.3f}"
+    )
     for key in RUNS:
         for f in FILTERS + ("rts",):
             r = results[key][f]
-            con.print(f"{key[0]:11s} ridge {key[1]:<6g} {f:9s}: mean {r.mean():.3f}, range "
-                      f"{r.min():.3f}-{r.max():.3f}; <= paper on {int((r <= paper_ratio).sum())}"
-                      f"/32; < 0.3 on {int((r < 0.3).sum())}/32")
+            con.print(
+                f"{key[0]:11s} ridge {key[1]:<6g} {f:9s}: mean {r.mean():.3f}, range "
+                f"{r.min():.3f}-{r.max():.3f}; <= paper on {int((r <= paper_ratio).sum())}"
+                f"/32; < 0.3 on {int((r < 0.3).sum())}/32"
+            )
 
 
 if __name__ == "__main__":

@@ -107,6 +107,7 @@ def estimation_config_from_cfg(cfg: DictConfig):
         protocol=str(cfg.protocol.identify_on),
         smoother=bool(f.smoother),
         history_s=float(cfg.case.history_s),
+        coordinates=str(f.get("coordinates", "full")),
     )
 
 

@@ -49,7 +49,6 @@ from workbench.errors import ConfigError, DataError
 from workbench.filters import PRESETS, FilterSettings, rts_smooth, run_filters
 from workbench.filters.astkf import project_psd
 from workbench.metrics import error_share, forecast_skill, frequency_check, overall_rmse, rmse
-from workbench.models.dmdc import DMDcModel
 from workbench.models.windowed import WindowConfig, WindowedDMDc, identify_stack
 
 PROTOCOLS = ("measurement", "estimate", "truth")
@@ -82,6 +81,10 @@ class EstimationConfig:
         Spacing of forecast start points in the segment, s.
     keep_series : bool
         Keep the truth and estimate time series in the result (else metrics only).
+    coordinates : {"full", "reduced"}
+        Filter in full coordinates (A = U^ A~ U^T, 16 x 16; default) or in the reduced
+        coordinates z = U^T x with H_z = H U^, carried over at each refresh with
+        T = U^_k^T U^_(k-1) (method.md §4); estimates are mapped back, x = U^ z.
     """
 
     window: WindowConfig = field(default_factory=WindowConfig)
@@ -95,8 +98,11 @@ class EstimationConfig:
     horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
     forecast_stride_s: float = 1.0
     keep_series: bool = True
+    coordinates: str = "full"
 
     def __post_init__(self) -> None:
+        if self.coordinates not in ("full", "reduced"):
+            raise ConfigError(f"coordinates must be 'full' or 'reduced', got {self.coordinates!r}.")
         if self.protocol not in PROTOCOLS:
             raise ConfigError(
                 f"unknown protocol {self.protocol!r}; expected one of {', '.join(PROTOCOLS)}."
@@ -189,72 +195,84 @@ class _Provider:
     """Model callback for the filter engine: W-DMD models per run under the refresh policy."""
 
     def __init__(
-        self, preps: list[_Prepared], run_sample: np.ndarray, cfg: EstimationConfig, start: int
+        self,
+        preps: list[_Prepared],
+        run_sample: np.ndarray,
+        cfg: EstimationConfig,
+        start: int,
+        h: np.ndarray,
     ) -> None:
         self.cfg = cfg
         self.wc = cfg.window
         self.run_sample = run_sample
         self.start = start
+        self.h = h
+        self.reduced = cfg.coordinates == "reduced"
         big_l = self.wc.length
         t_len = preps[0].xs.shape[0]
         self.u = np.stack([p.us for p in preps])  # (S, T, m)
         self.online = cfg.protocol == "estimate"
-        ids = []
-        for p in preps:
-            ids.append(p.xs if cfg.protocol == "truth" else _fill_gaps(p.ys))
+        ids = [p.xs if cfg.protocol == "truth" else _fill_gaps(p.ys) for p in preps]
         self.id_data = np.stack(ids)  # (S, T, n) identification data (estimate: history only)
-        n = self.id_data.shape[2]
+        n, m, r = self.id_data.shape[2], self.u.shape[2], self.wc.rank
         bsz = run_sample.size
         self.current = np.full(bsz, big_l - 1)
+        self.end_at = np.full((bsz, t_len), big_l - 1)  # window end in force at each step
         if self.online:
             self.hist = self.id_data[run_sample].copy()  # per run, overwritten by posteriors
-            self.a = np.zeros((bsz, n, n))
-            self.b = np.zeros((bsz, n, self.u.shape[2]))
+            self.m = {
+                "A": np.zeros((bsz, n, n)),
+                "B": np.zeros((bsz, n, m)),
+                "A_tilde": np.zeros((bsz, r, r)),
+                "B_tilde": np.zeros((bsz, r, m)),
+                "U_hat": np.zeros((bsz, n, r)),
+            }
             self._identify_runs(np.arange(bsz), start)
+            self.uh_at = np.zeros((bsz, t_len, n, r)) if self.reduced else None
         else:
             ends = np.arange(big_l - 1, t_len - 1)
-            a_all = np.zeros((len(preps), t_len, n, n))
-            b_all = np.zeros((len(preps), t_len, n, self.u.shape[2]))
-            self.dropped = np.zeros((len(preps), t_len, self.u.shape[2]), bool)
+            keys = ("A", "B") + (("A_tilde", "B_tilde", "U_hat") if self.reduced else ())
+            shapes = {
+                "A": (n, n),
+                "B": (n, m),
+                "A_tilde": (r, r),
+                "B_tilde": (r, m),
+                "U_hat": (n, r),
+            }
+            self.all = {k_: np.zeros((len(preps), t_len) + shapes[k_]) for k_ in keys}
             for s, data in enumerate(self.id_data):
-                w = WindowedDMDc(data.T, self.u[s].T, self.wc, DT)
-                ms = w.identify(ends)
-                a_all[s, ends] = ms.A
-                b_all[s, ends] = ms.B
-                self.dropped[s, ends] = ms.dropped
-            self.a_all, self.b_all = a_all, b_all
-        self.refreshes = np.zeros(bsz, int)
+                ms = WindowedDMDc(data.T, self.u[s].T, self.wc, DT).identify(ends)
+                for k_ in keys:
+                    self.all[k_][s, ends] = getattr(ms, k_)
+            self.a_all, self.b_all = self.all["A"], self.all["B"]
+        self.prev_uh = self.basis()
+
+    def basis(self) -> np.ndarray | None:
+        """U^ of the model each run has in force (reduced coordinates), else None."""
+        if not self.reduced:
+            return None
+        if self.online:
+            return self.m["U_hat"].copy()
+        return self.all["U_hat"][self.run_sample, self.current]
 
     def _identify_runs(self, runs: np.ndarray, k: int) -> None:
         big_l = self.wc.length
         xw = self.hist[runs, k - big_l : k].transpose(0, 2, 1)  # (K, n, L) ending at k-1
         uw = self.u[self.run_sample[runs], k - big_l : k - 1].transpose(0, 2, 1)
-        a, b, _ = identify_stack(xw, uw, self.wc)
-        self.a[runs] = a
-        self.b[runs] = b
+        res = identify_stack(xw, uw, self.wc)
+        for key in self.m:
+            self.m[key][runs] = res[key]
 
-    def model(self, s: int, end: int) -> DMDcModel:
-        """The precomputed model of sample ``s`` identified on the window ending at ``end``."""
-        a, b = self.a_all[s, end], self.b_all[s, end]
-        r = self.wc.rank
-        return DMDcModel(
-            A=a,
-            B=b,
-            A_tilde=np.zeros((r, r)),
-            B_tilde=np.zeros((r, b.shape[1])),
-            U_hat=np.zeros((a.shape[0], r)),
-            rank=r,
-            method=self.wc.method,
-            p=0,
-            ridge=self.wc.ridge,
-            dropped=np.zeros(b.shape[1], bool),
-            cond_omega=np.nan,
-            sigma_omega=np.array([]),
-            sigma_xp=np.array([]),
-            dt=DT,
-        )
+    def full_state(self, z: np.ndarray, runs: np.ndarray | None = None) -> np.ndarray:
+        """Map reduced-coordinate series (B, T, r) to full ones, x = U^ z, basis in force."""
+        runs = np.arange(self.run_sample.size) if runs is None else np.asarray(runs)
+        if self.online:
+            uh = self.uh_at[runs]
+        else:
+            uh = self.all["U_hat"][self.run_sample[runs][:, None], self.end_at[runs]]
+        return np.einsum("btnr,btr->btn", uh, z)
 
-    def __call__(self, k: int, want: np.ndarray, post: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, k: int, want: np.ndarray, post: np.ndarray) -> tuple:
         policy = self.wc.refresh
         if policy == "every":
             refresh = np.ones(want.size, bool)
@@ -266,16 +284,29 @@ class _Provider:
             refresh[:] = True
         if self.online:
             if k - 1 >= self.start:
-                self.hist[:, k - 1] = post[:, k - 1]
+                prev = post[:, k - 1]
+                if self.reduced:  # the posterior is in the basis of step k-1
+                    prev = np.einsum("bnr,br->bn", self.uh_at[:, k - 1], prev)
+                self.hist[:, k - 1] = prev
             runs = np.nonzero(refresh)[0]
             if runs.size and k > self.start:
                 self._identify_runs(runs, k)
-            self.refreshes += refresh
-            return self.a, self.b
-        self.current = np.where(refresh, k - 1, self.current)
-        self.refreshes += refresh
-        s = self.run_sample
-        return self.a_all[s, self.current], self.b_all[s, self.current]
+            mods = self.m
+        else:
+            self.current = np.where(refresh, k - 1, self.current)
+            s = self.run_sample
+            mods = {key: val[s, self.current] for key, val in self.all.items()}
+        self.end_at[:, k] = self.current
+        if not self.reduced:
+            return mods["A"], mods["B"]
+        uh = mods["U_hat"]
+        if self.online:
+            self.uh_at[:, k] = uh
+        t_k = None
+        if k > self.start and refresh.any():
+            t_k = uh.transpose(0, 2, 1) @ self.prev_uh  # z_new = U^_k^T U^_(k-1) z_old
+        self.prev_uh = uh.copy()
+        return mods["A_tilde"], mods["B_tilde"], self.h @ uh, t_k
 
 
 def _residual_cov(
@@ -357,7 +388,7 @@ def estimate(
             f"identifying W-DMD models ({cfg.protocol} protocol, rank {cfg.window.rank}, "
             f"L = {big_l})"
         )
-    prov = _Provider(preps, run_sample, cfg, start)
+    prov = _Provider(preps, run_sample, cfg, start, h)
     # initial conditions per run
     x0 = np.zeros((run_sample.size, n))
     p0 = np.zeros((run_sample.size, n, n))
@@ -371,11 +402,18 @@ def estimate(
         p0[i] = np.diag(pd)
         r0[i] = np.diag(p.r_diag)
         if prov.online:
-            a_first, b_first = prov.a[i], prov.b[i]
+            a_first, b_first = prov.m["A"][i], prov.m["B"][i]
         else:
             a_first, b_first = prov.a_all[s, start - 1], prov.b_all[s, start - 1]
         q0[i] = _residual_cov(prov.id_data[s], p.us, a_first, b_first, start - 1, big_l)
     q0, _ = project_psd(q0, 1e-6)
+    h_run = h
+    if cfg.coordinates == "reduced":  # z = U^T x in the first model's basis
+        uh0 = prov.basis()
+        uht = uh0.transpose(0, 2, 1)
+        x0 = (uht @ x0[:, :, None])[..., 0]
+        p0, q0 = uht @ p0 @ uh0, uht @ q0 @ uh0
+        h_run = h @ uh0[0]
     y = np.stack([p.ys[:, measured] for p in preps])[run_sample]
     u = np.stack([p.us for p in preps])[run_sample]
     kf_runs = run_filter == names.index("kf") if "kf" in names else np.zeros(run_sample.size, bool)
@@ -385,7 +423,7 @@ def estimate(
     res = run_filters(
         y,
         u,
-        h,
+        h_run,
         [cfg.filters[f] for f in run_filter],
         prov,
         x0=x0,
@@ -399,6 +437,9 @@ def estimate(
         threshold=np.full(run_sample.size, cfg.window.refresh == "threshold"),
         store_models=prim,
     )
+    post_full, prior_full = res.x_post, res.x_prior
+    if cfg.coordinates == "reduced":
+        post_full, prior_full = prov.full_state(res.x_post), prov.full_state(res.x_prior)
     # --- assemble estimates over the segment
     seg = preps[0].seg
     steps = np.nonzero(seg)[0]
@@ -408,9 +449,9 @@ def estimate(
     est[:, 0] = np.stack([p.ys[seg] for p in preps])
     for i in range(run_sample.size):
         s, f = run_sample[i], run_filter[i]
-        est[s, 2 + f] = res.x_post[i, seg]
+        est[s, 2 + f] = post_full[i, seg]
         if prim[i]:
-            est[s, 1] = res.x_prior[i, seg]
+            est[s, 1] = prior_full[i, seg]
     if cfg.smoother:
         rows = np.nonzero(np.isin(res.model_runs, res.cov_runs))[0]
         xs_s, _ = rts_smooth(
@@ -421,6 +462,8 @@ def estimate(
             res.A_used[rows],
             start,
         )
+        if cfg.coordinates == "reduced":
+            xs_s = prov.full_state(xs_s, runs=res.cov_runs)
         for j, i in enumerate(res.cov_runs):
             est[run_sample[i], methods.index("rts")] = xs_s[j, seg]
     # --- metrics
@@ -443,10 +486,16 @@ def estimate(
     prim_rows = {int(r): j for j, r in enumerate(res.model_runs)}
     for i in np.nonzero(prim)[0]:
         s = run_sample[i]
-        j = prim_rows[int(i)]
-        mods = [_ModelAt(res.A_used[j, k + 1], res.B_used[j, k + 1]) for k in starts]
+        if cfg.coordinates == "full":
+            j = prim_rows[int(i)]
+            mods = [_ModelAt(res.A_used[j, k + 1], res.B_used[j, k + 1]) for k in starts]
+        elif not prov.online:  # the full-state lift of the reduced model in force
+            ends = prov.end_at[i, starts + 1]
+            mods = [_ModelAt(prov.a_all[s, e], prov.b_all[s, e]) for e in ends]
+        else:
+            continue  # reduced coordinates with online identification: not computed (NaN)
         fskill[s] = forecast_skill(
-            mods, res.x_post[i, starts], preps[s].us, preps[s].xs, starts, horizons
+            mods, post_full[i, starts], preps[s].us, preps[s].xs, starts, horizons
         )
     # filter diagnostics per (sample, method)
     diag_names = (
@@ -575,6 +624,14 @@ def estimate(
         times = np.stack([p.ds["time"].values[seg] for p in preps])
         dv["time"] = (("sample", "step"), times, {"units": "s", "long_name": "simulation time"})
         dv["truth"] = (("sample", "step", "variable"), truth, {**scaled, "long_name": "true state"})
+        refr = np.zeros((n_s, len(methods), steps.size), "int8")
+        for i in range(run_sample.size):
+            refr[run_sample[i], 2 + run_filter[i]] = res.refreshed[i, seg]
+        dv["refreshed"] = (
+            ("sample", "estimator", "step"),
+            refr,
+            {"units": "1", "long_name": "1 where a newly identified model took over at the step"},
+        )
         dv["estimate"] = (
             ("sample", "estimator", "step", "variable"),
             est,

@@ -18,3 +18,4 @@ horizon_s: 1.0
 average_s: 2.0
 calibration_s: 10.0
 smoother: true      # add the RTS smoother of the kf variant (offline reference)
+coordinates: full   # full (16 x 16, A = U^ A~ U^T) | reduced (z = U^T x, carried over at refreshes)

@@ -213,7 +213,10 @@ def run_filters(
     models : callable
         ``models(k, refresh, xhat_history) -> (A, B)``: the (B, n, n) and (B, n, m) models that
         form the prior at step k (from x^_{k-1}, u_{k-1}); ``refresh`` says which runs want a
-        new model at this step (the provider decides what "new" means for its policy).
+        new model at this step (the provider decides what "new" means for its policy). In
+        reduced coordinates it returns ``(A~, B~, H_k, T_k)``: the observation matrix H U^_k
+        (B, q, r) and the basis change T_k = U^_k^T U^_(k-1) (B, r, r) applied to the state,
+        its covariance and Q before the prior (None when no basis changed).
     x0, p0, q0, r0 : numpy.ndarray
         (B, n), (B, n, n), (B, n, n), (B, q, q) initial posterior at ``start - 1``, its
         covariance, process and measurement noise covariances.
@@ -239,7 +242,11 @@ def run_filters(
     y = np.asarray(y, float)
     u = np.asarray(u, float)
     bsz, t_len, q = y.shape
-    n = h.shape[1]
+    n = np.asarray(x0).shape[1]
+    if h.shape != (q, n):
+        raise ConfigError(
+            f"h has shape {h.shape}; expected ({q}, {n}) for {q} measurements and {n} states."
+        )
     if len(settings) != bsz:
         raise ConfigError(f"{len(settings)} filter settings for {bsz} runs.")
     if not (1 <= start < t_len):
@@ -314,7 +321,18 @@ def run_filters(
     psd_r = np.zeros((bsz, t_len), bool)
     all_obs = np.isfinite(y).all(axis=(0, 2))  # steps at which every run observes every row
     for k in range(start, t_len):
-        a, bmat = models(k, want, out_post)
+        got = models(k, want, out_post)
+        a, bmat = got[0], got[1]
+        a_eff = a  # transition from the previous posterior's coordinates (RTS, forecasts)
+        if len(got) == 4:  # reduced coordinates: per-step observation matrix and basis change
+            h_k, t_k = got[2], got[3]
+            hb = np.asarray(h_k)
+            h_eye = False
+            if t_k is not None:  # z <- T z, P <- T P T^T, Q <- T Q T^T (method.md §4)
+                x = (t_k @ x[:, :, None])[..., 0]
+                p = t_k @ p @ t_k.transpose(0, 2, 1)
+                qm = t_k @ qm @ t_k.transpose(0, 2, 1)
+                a_eff = a @ t_k
         refreshed[:, k] = want
         if b_used is None and ns:
             b_used = np.zeros((ns, t_len, n, bmat.shape[2]))
@@ -407,7 +425,7 @@ def run_filters(
             p_post[:, k] = p[cov_runs]
             p_prior[:, k] = pm[cov_runs]
         if ns:
-            a_used[:, k] = a[model_runs]
+            a_used[:, k] = a_eff[model_runs]
             b_used[:, k] = bmat[model_runs]
         first = False
         k_upd += 1

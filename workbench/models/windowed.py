@@ -498,8 +498,9 @@ def identify_stack(
 
     Returns
     -------
-    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
-        A (K, n, n), B (K, n, m) and the dropped-input mask (K, m).
+    dict of numpy.ndarray
+        ``A`` (K, n, n), ``B`` (K, n, m), ``A_tilde`` (K, r, r), ``B_tilde`` (K, r, m),
+        ``U_hat`` (K, n, r) and ``dropped`` (K, m).
     """
     xw = np.asarray(x_windows, float)
     uw = np.asarray(u_windows, float)
@@ -507,16 +508,25 @@ def identify_stack(
     m = uw.shape[1]
     spread = uw.max(axis=2) - uw.min(axis=2)
     dropped = spread <= config.const_tol * np.maximum(1.0, np.abs(uw).max(axis=2))
-    a_out = np.zeros((k, n, n))
-    b_out = np.zeros((k, n, m))
+    r = config.rank
+    out = {
+        "A": np.zeros((k, n, n)),
+        "B": np.zeros((k, n, m)),
+        "A_tilde": np.zeros((k, r, r)),
+        "B_tilde": np.zeros((k, r, m)),
+        "U_hat": np.zeros((k, n, r)),
+        "dropped": dropped,
+    }
     for pattern in np.unique(dropped, axis=0):
         sel = np.nonzero(np.all(dropped == pattern, axis=1))[0]
         keep = np.nonzero(~pattern)[0]
         omx = np.concatenate([xw[sel, :, :-1], uw[sel][:, keep], xw[sel, :, 1:]], axis=1)
         res = _solve_batch(omx, config, n)
-        a_out[sel] = res["A"]
-        b_out[np.ix_(sel, np.arange(n), keep)] = res["B"]
-    return a_out, b_out, dropped
+        for key in ("A", "A_tilde", "U_hat"):
+            out[key][sel] = res[key]
+        out["B"][np.ix_(sel, np.arange(n), keep)] = res["B"]
+        out["B_tilde"][np.ix_(sel, np.arange(r), keep)] = res["B_tilde"]
+    return out
 
 
 def refresh_schedule(
