@@ -198,7 +198,7 @@ def run(cfg: DictConfig) -> int:
     sample = str(ds["sample"].values[0])
     others = [
         m
-        for m in ("kf", "stf", "sage_husa", "astkf", "rts")
+        for m in ("kf", "stf", "sage_husa", "astkf", "rts", "physics_kf")
         if m in ds["estimator"].values and m != ds.attrs["primary_filter"]
     ]
     ratios = ", ".join(

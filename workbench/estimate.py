@@ -39,6 +39,7 @@ from workbench.data import (
     BuiltinSource,
     OpenFASTSource,
     SensorModel,
+    get_case,
     get_sample,
     input_matrix,
     load_sample,
@@ -81,6 +82,15 @@ class EstimationConfig:
         Spacing of forecast start points in the segment, s.
     keep_series : bool
         Keep the truth and estimate time series in the result (else metrics only).
+    physics : bool
+        Add ``physics_kf``: a steady-state KF on the built-in simulator's own linearisation at
+        the sample's operating point (:mod:`workbench.data.simulate.linear`; built-in source
+        only), warmed up over ``physics_warmup_s`` before the segment.
+    physics_input_uncertainty : float
+        Process noise of the physics KF: this fraction of each input's standard deviation,
+        propagated through B (wave excitation forces and rotor-effective wind).
+    physics_warmup_s : float
+        Seconds the physics KF runs before the analysis segment.
     coordinates : {"full", "reduced"}
         Filter in full coordinates (A = U^ A~ U^T, 16 x 16; default) or in the reduced
         coordinates z = U^T x with H_z = H U^, carried over at each refresh with
@@ -98,6 +108,9 @@ class EstimationConfig:
     horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
     forecast_stride_s: float = 1.0
     keep_series: bool = True
+    physics: bool = True
+    physics_input_uncertainty: float = 0.1
+    physics_warmup_s: float = 300.0
     coordinates: str = "full"
 
     def __post_init__(self) -> None:
@@ -309,6 +322,57 @@ class _Provider:
         return mods["A_tilde"], mods["B_tilde"], self.h @ uh, t_k
 
 
+def _physics_estimates(
+    sample: str, source, sensors: SensorModel, prep: _Prepared, cfg: EstimationConfig
+) -> np.ndarray | None:
+    """Scaled estimates of the 16 states by the physics KF over the sample's segment, or None."""
+    from workbench.data.simulate import SimulatorParams
+    from workbench.data.simulate.linear import linearize, physics_inputs
+    from workbench.data.sources import _model
+    from workbench.filters.steady import run_steady_state, steady_state_gain
+
+    src = source if source is not None else BuiltinSource()
+    if not isinstance(src, BuiltinSource):
+        return None
+    params = src.params if src.params is not None else SimulatorParams()
+    model = _model(params)
+    full = load_sample(sample, source=src, sensors=sensors, span="record")
+    seg = full["in_segment"].values.astype(bool)
+    k0 = int(np.argmax(seg))
+    k1 = int(np.nonzero(seg)[0][-1]) + 1
+    kstart = max(0, k0 - int(round(cfg.physics_warmup_s / DT)))
+    force, rotor = physics_inputs(model, full["Wave1Elev"].values, full["Wind1VelX"].values)
+    u_op = float(rotor[kstart:k1].mean())
+    y = (state_matrix(full, "measurement") - prep.mean) / prep.std
+    noise = np.array([full[f"{s}_meas"].attrs["noise_std"] for s in STATES])
+    vstd = []
+    for s in STATES[:6]:
+        v = full[f"{s}_dot_meas"].values[kstart:k0]
+        nstd = full[f"{s}_dot_meas"].attrs["noise_std"]
+        vstd.append(np.sqrt(max(np.nanvar(v) - nstd**2, 0.0)))
+    vstd = np.array(vstd) * np.r_[1, 1, 1, np.pi / 180, np.pi / 180, np.pi / 180]
+    current = src.current if src.current is not None else get_case(get_sample(sample).dlc).current
+    lm = linearize(model, u_op, current=current, velocity_std=vstd)
+    t_len = y.shape[0]
+    w = np.zeros((t_len, 14))
+    w[:, :6] = force
+    w[:-1, 6:12] = force[1:]
+    w[-1, 6:12] = force[-1]
+    w[:, 12] = rotor - u_op
+    w[:-1, 13] = rotor[1:] - u_op
+    w[-1, 13] = rotor[-1] - u_op
+    c = lm.C / prep.std[:, None]
+    d = lm.D / prep.std[:, None]
+    offset = (lm.y_op - prep.mean) / prep.std
+    r = np.diag((noise / prep.std) ** 2)
+    wstd = w[kstart:k0].std(axis=0)
+    q = lm.B @ np.diag((cfg.physics_input_uncertainty * wstd) ** 2) @ lm.B.T
+    q += 1e-12 * np.eye(lm.order)
+    gain = steady_state_gain(lm.A, c, q, r)
+    est = run_steady_state(lm.A, lm.B, c, d, offset, gain, y, w, kstart, k1)
+    return est[seg]
+
+
 def _residual_cov(
     data: np.ndarray, u: np.ndarray, a: np.ndarray, b: np.ndarray, end: int, length: int
 ) -> np.ndarray:
@@ -443,7 +507,18 @@ def estimate(
     # --- assemble estimates over the segment
     seg = preps[0].seg
     steps = np.nonzero(seg)[0]
-    methods = ["measure", "dmd_prior", *names] + (["rts"] if cfg.smoother else [])
+    phys = []
+    if cfg.physics:
+        for s_, p_ in zip(ids, preps, strict=True):
+            if progress is not None:
+                progress(f"physics KF on the simulator's linearisation ({s_})")
+            phys.append(_physics_estimates(s_, source, sensors, p_, cfg))
+    has_phys = bool(phys) and all(p_ is not None for p_ in phys)
+    methods = (
+        ["measure", "dmd_prior", *names]
+        + (["rts"] if cfg.smoother else [])
+        + (["physics_kf"] if has_phys else [])
+    )
     truth = np.stack([p.xs[seg] for p in preps])  # (S, Tseg, n)
     est = np.full((n_s, len(methods), steps.size, n), np.nan)
     est[:, 0] = np.stack([p.ys[seg] for p in preps])
@@ -466,6 +541,9 @@ def estimate(
             xs_s = prov.full_state(xs_s, runs=res.cov_runs)
         for j, i in enumerate(res.cov_runs):
             est[run_sample[i], methods.index("rts")] = xs_s[j, seg]
+    if has_phys:
+        for s_, e_ in enumerate(phys):
+            est[s_, methods.index("physics_kf")] = e_
     # --- metrics
     disp = np.arange(N_DISP)
     r_scaled = rmse(est, truth[:, None])  # (S, M, n)

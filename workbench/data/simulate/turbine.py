@@ -95,6 +95,8 @@ def _interp(x: float, xp: list[float], fp: list[float]) -> float:
 class _LPF1:
     """First-order low-pass filter, Tustin discretisation (ROSCO ``LPFilter``)."""
 
+    __slots_state__ = ("x1", "y1")
+
     def __init__(self, corner: float, dt: float, x0: float) -> None:
         self.a1 = 2 + corner * dt
         self.a0 = corner * dt - 2
@@ -110,6 +112,8 @@ class _LPF1:
 
 class _LPF2:
     """Second-order low-pass filter, Tustin discretisation (ROSCO ``SecLPFilter``)."""
+
+    __slots_state__ = ("x1", "x2", "y1", "y2")
 
     def __init__(self, corner: float, damping: float, dt: float, x0: float) -> None:
         w2 = (dt * corner) ** 2
@@ -134,6 +138,8 @@ class _LPF2:
 
 class _HPF1:
     """First-order high-pass filter s / (s + w), Tustin discretisation (ROSCO ``HPFilter``)."""
+
+    __slots_state__ = ("x1", "y1")
 
     def __init__(self, corner: float, dt: float, x0: float) -> None:
         k = 2.0 / dt
@@ -192,6 +198,36 @@ class Controller:
         self.torque = torque0
         self.pitch_cmd = pitch0
         self.pitch = pitch0
+
+    _FILTERS = ("speed_f", "wind_f", "ref_f", "fl_lpf", "fl_hpf", "act")
+    _SCALARS = ("i_vs", "i_pc", "torque", "pitch_cmd", "pitch")
+
+    def state(self) -> np.ndarray:
+        """Every internal state (filter memories, integrators, outputs) as one vector."""
+        vals: list[float] = []
+        for name in self._FILTERS:
+            f = getattr(self, name)
+            vals += [getattr(f, a) for a in f.__slots_state__]
+        vals += [getattr(self, a) for a in self._SCALARS]
+        return np.array(vals, float)
+
+    def set_state(self, v: np.ndarray) -> None:
+        """Restore the internal state from :meth:`state`'s vector.
+
+        Parameters
+        ----------
+        v : numpy.ndarray
+            The vector.
+        """
+        i = 0
+        for name in self._FILTERS:
+            f = getattr(self, name)
+            for a in f.__slots_state__:
+                setattr(f, a, float(v[i]))
+                i += 1
+        for a in self._SCALARS:
+            setattr(self, a, float(v[i]))
+            i += 1
 
     def step(self, omega: float, wind: float, nacelle_pitch_rate: float) -> tuple[float, float]:
         """Advance the controller one step.

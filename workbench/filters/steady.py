@@ -1,0 +1,79 @@
+"""Steady-state Kalman filter for a time-invariant model with a direct input term.
+
+For an LTI model xi_{k+1} = A xi_k + B w_k, y_k = C xi_k + D w_k + c + v_k with fixed Q and R
+the Kalman gain converges to K = P C^T (C P C^T + R)^-1, P the solution of the discrete
+algebraic Riccati equation (``scipy.linalg.solve_discrete_are``). Running the filter with that
+gain costs two matrix-vector products per step, which makes a ~100-state physics model cheap.
+Missing measurements: a step with any NaN component is a pure prediction (no update).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import solve_discrete_are
+
+
+def steady_state_gain(a: np.ndarray, c: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Steady-state Kalman gain of (A, C, Q, R).
+
+    Parameters
+    ----------
+    a, c : numpy.ndarray
+        (n, n) transition and (q, n) observation matrices.
+    q, r : numpy.ndarray
+        (n, n) process and (q, q) measurement noise covariances.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, q) gain.
+    """
+    p = solve_discrete_are(a.T, c.T, q, r)
+    s = c @ p @ c.T + r
+    return np.linalg.solve(s, c @ p).T
+
+
+def run_steady_state(
+    a: np.ndarray,
+    b: np.ndarray,
+    c: np.ndarray,
+    d: np.ndarray,
+    offset: np.ndarray,
+    gain: np.ndarray,
+    y: np.ndarray,
+    w: np.ndarray,
+    start: int,
+    stop: int,
+) -> np.ndarray:
+    """Filter a record with a fixed gain; return the output estimates y^ = C xi^ + D w + c.
+
+    Parameters
+    ----------
+    a, b, c, d : numpy.ndarray
+        The model.
+    offset : numpy.ndarray
+        (q,) constant output term c.
+    gain : numpy.ndarray
+        (n, q) Kalman gain.
+    y : numpy.ndarray
+        (T, q) measurements.
+    w : numpy.ndarray
+        (T, m) inputs.
+    start, stop : int
+        The state is 0 at ``start``; steps start+1 .. stop-1 are filtered.
+
+    Returns
+    -------
+    numpy.ndarray
+        (T, q) output estimates (NaN outside the filtered steps).
+    """
+    xi = np.zeros(a.shape[0])
+    out = np.full((y.shape[0], c.shape[0]), np.nan)
+    bw = w @ b.T
+    dw = w @ d.T + offset
+    for k in range(start + 1, stop):
+        xp = a @ xi + bw[k - 1]
+        yk = y[k]
+        xi = xp + gain @ (yk - (c @ xp + dw[k])) if np.all(np.isfinite(yk)) else xp
+        out[k] = c @ xi + dw[k]
+    return out
