@@ -29,6 +29,7 @@ def test_result_dataset_structure(s5):
         "sage_husa",
         "astkf",
         "rts",
+        "physics_kf",
     ]
     assert s5.sizes["variable"] == 16 and s5.sizes["step"] == 1600 and s5.sizes["horizon"] == 5
     assert s5["estimate"].dims == ("sample", "estimator", "step", "variable")

@@ -343,13 +343,23 @@ def _physics_estimates(
     kstart = max(0, k0 - int(round(cfg.physics_warmup_s / DT)))
     force, rotor = physics_inputs(model, full["Wave1Elev"].values, full["Wind1VelX"].values)
     u_op = float(rotor[kstart:k1].mean())
-    y = (state_matrix(full, "measurement") - prep.mean) / prep.std
-    noise = np.array([full[f"{s}_meas"].attrs["noise_std"] for s in STATES])
+    measured = np.array([s in sensors.measured for s in STATES])
+    y = ((state_matrix(full, "measurement") - prep.mean) / prep.std)[:, measured]
+    noise = np.array([full[f"{s}_meas"].attrs["noise_std"] for s in sensors.measured])
+    # platform velocity std for the equivalent drag: measured rates (noise removed); for an
+    # unmeasured rate, the measured displacement std times the case's peak wave frequency
+    case = get_case(get_sample(sample).dlc)
+    w_peak = 2 * np.pi / case.tp if case.wave != "still" else 0.0
     vstd = []
     for s in STATES[:6]:
-        v = full[f"{s}_dot_meas"].values[kstart:k0]
-        nstd = full[f"{s}_dot_meas"].attrs["noise_std"]
-        vstd.append(np.sqrt(max(np.nanvar(v) - nstd**2, 0.0)))
+        for name, factor in ((f"{s}_dot", 1.0), (s, w_peak)):
+            if f"{name}_meas" in full:
+                v = full[f"{name}_meas"].values[kstart:k0]
+                nstd = full[f"{name}_meas"].attrs["noise_std"]
+                vstd.append(factor * np.sqrt(max(np.nanvar(v) - nstd**2, 0.0)))
+                break
+        else:
+            vstd.append(0.0)
     vstd = np.array(vstd) * np.r_[1, 1, 1, np.pi / 180, np.pi / 180, np.pi / 180]
     current = src.current if src.current is not None else get_case(get_sample(sample).dlc).current
     lm = linearize(model, u_op, current=current, velocity_std=vstd)
@@ -361,15 +371,18 @@ def _physics_estimates(
     w[:, 12] = rotor - u_op
     w[:-1, 13] = rotor[1:] - u_op
     w[-1, 13] = rotor[-1] - u_op
-    c = lm.C / prep.std[:, None]
-    d = lm.D / prep.std[:, None]
-    offset = (lm.y_op - prep.mean) / prep.std
-    r = np.diag((noise / prep.std) ** 2)
+    c_all = lm.C / prep.std[:, None]
+    d_all = lm.D / prep.std[:, None]
+    off_all = (lm.y_op - prep.mean) / prep.std
+    c, d, offset = c_all[measured], d_all[measured], off_all[measured]
+    r = np.diag((noise / prep.std[measured]) ** 2)
     wstd = w[kstart:k0].std(axis=0)
     q = lm.B @ np.diag((cfg.physics_input_uncertainty * wstd) ** 2) @ lm.B.T
     q += 1e-12 * np.eye(lm.order)
     gain = steady_state_gain(lm.A, c, q, r)
-    est = run_steady_state(lm.A, lm.B, c, d, offset, gain, y, w, kstart, k1)
+    est = run_steady_state(
+        lm.A, lm.B, c, d, offset, gain, y, w, kstart, k1, outputs=(c_all, d_all, off_all)
+    )
     return est[seg]
 
 

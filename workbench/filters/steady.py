@@ -44,6 +44,7 @@ def run_steady_state(
     w: np.ndarray,
     start: int,
     stop: int,
+    outputs: tuple | None = None,
 ) -> np.ndarray:
     """Filter a record with a fixed gain; return the output estimates y^ = C xi^ + D w + c.
 
@@ -61,19 +62,24 @@ def run_steady_state(
         (T, m) inputs.
     start, stop : int
         The state is 0 at ``start``; steps start+1 .. stop-1 are filtered.
+    outputs : tuple, optional
+        ``(C_out, D_out, offset_out)`` for estimates of other outputs than the measured ones
+        (e.g. all states when only some are measured).
 
     Returns
     -------
     numpy.ndarray
-        (T, q) output estimates (NaN outside the filtered steps).
+        (T, p) output estimates (NaN outside the filtered steps).
     """
     xi = np.zeros(a.shape[0])
-    out = np.full((y.shape[0], c.shape[0]), np.nan)
+    c_out, d_out, off_out = outputs if outputs is not None else (c, d, offset)
+    out = np.full((y.shape[0], c_out.shape[0]), np.nan)
     bw = w @ b.T
     dw = w @ d.T + offset
+    dw_out = w @ d_out.T + off_out
     for k in range(start + 1, stop):
         xp = a @ xi + bw[k - 1]
         yk = y[k]
         xi = xp + gain @ (yk - (c @ xp + dw[k])) if np.all(np.isfinite(yk)) else xp
-        out[k] = c @ xi + dw[k]
+        out[k] = c_out @ xi + dw_out[k]
     return out
