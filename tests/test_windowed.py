@@ -126,7 +126,7 @@ def test_steady_wind_input_is_dropped_in_every_window():
     [
         (dict(rank=0), "integer >= 1"),
         (dict(rank=6, length=6), "must be an integer larger than the rank"),
-        (dict(method="qr"), "unknown DMDc method"),
+        (dict(method="qr"), "unknown identification method"),
         (dict(refresh="sometimes"), "unknown refresh policy"),
         (dict(source="oracle"), "unknown identification source"),
     ],

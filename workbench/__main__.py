@@ -76,6 +76,11 @@ def estimation_config_from_cfg(cfg: DictConfig):
         refresh=str(m.refresh),
         every_n=int(m.every_n),
         source=str(cfg.protocol.identify_on),
+        iv_lags=int(m.get("iv_lags", 2)),
+        tlsq_rank=None if m.get("tlsq_rank") is None else int(m.tlsq_rank),
+        kinematic=bool(m.get("kinematic", False)),
+        stabilize=None if m.get("stabilize") is None else float(m.stabilize),
+        input_lags=tuple(int(v) for v in m.get("input_lags", [0])),
     )
     shared = {
         k: f[k]
@@ -106,7 +111,7 @@ def estimation_config_from_cfg(cfg: DictConfig):
         primary=str(f.primary),
         protocol=str(cfg.protocol.identify_on),
         smoother=bool(f.smoother),
-        history_s=float(cfg.case.history_s),
+        history_s=max(float(cfg.case.history_s), float(m.get("min_history_s", 0.0))),
         coordinates=str(f.get("coordinates", "full")),
     )
 

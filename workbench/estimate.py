@@ -82,6 +82,11 @@ class EstimationConfig:
         Spacing of forecast start points in the segment, s.
     keep_series : bool
         Keep the truth and estimate time series in the result (else metrics only).
+    q0_noise_correction : bool
+        When the windows are built from measurements, subtract the sensor-noise part
+        R + A R A^T from the residual covariance that initialises Q (the residual of a noisy
+        window is e = w + v_(k+1) - A v_k); eigenvalues floored at 1e-4 of the mean sensor
+        noise variance.
     physics : bool
         Add ``physics_kf``: a steady-state KF on the built-in simulator's own linearisation at
         the sample's operating point (:mod:`workbench.data.simulate.linear`; built-in source
@@ -108,6 +113,7 @@ class EstimationConfig:
     horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
     forecast_stride_s: float = 1.0
     keep_series: bool = True
+    q0_noise_correction: bool = True
     physics: bool = True
     physics_input_uncertainty: float = 0.1
     physics_warmup_s: float = 300.0
@@ -167,7 +173,9 @@ class _Prepared:
     r_diag: np.ndarray  # (q,) known noise variance, scaled
 
 
-def _prepare(sample: str, source, sensors: SensorModel, history_s: float) -> _Prepared:
+def _prepare(
+    sample: str, source, sensors: SensorModel, history_s: float, input_lags: tuple[int, ...] = (0,)
+) -> _Prepared:
     ds = load_sample(sample, source=source, sensors=sensors, history_s=history_s)
     seg = ds["in_segment"].values.astype(bool)
     x = state_matrix(ds, "truth")
@@ -184,11 +192,15 @@ def _prepare(sample: str, source, sensors: SensorModel, history_s: float) -> _Pr
         )
     um, us_ = u[seg].mean(axis=0), u[seg].std(axis=0)
     us_ = np.where(us_ > 1e-12 * np.maximum(1.0, np.abs(um)), us_, 1.0)  # constant input
+    u = (u - um) / us_
+    if len(input_lags) > 1:  # delayed copies of the inputs as extra regressors (FIR input)
+        u = np.hstack(
+            [np.vstack([np.repeat(u[:1], d, axis=0), u[: u.shape[0] - d]]) for d in input_lags]
+        )
+        um, us_ = np.zeros(u.shape[1]), np.ones(u.shape[1])
     noise = np.array([ds[f"{s}_meas"].attrs["noise_std"] for s in sensors.measured])
     r_diag = (noise / std[measured]) ** 2
-    return _Prepared(
-        sample, ds, seg, mean, std, (x - mean) / std, (y - mean) / std, (u - um) / us_, r_diag
-    )
+    return _Prepared(sample, ds, seg, mean, std, (x - mean) / std, (y - mean) / std, u, r_diag)
 
 
 def _fill_gaps(y: np.ndarray) -> np.ndarray:
@@ -231,6 +243,14 @@ class _Provider:
         bsz = run_sample.size
         self.current = np.full(bsz, big_l - 1)
         self.end_at = np.full((bsz, t_len), big_l - 1)  # window end in force at each step
+        self.r_diag = np.stack([p.r_diag for p in preps])
+        self.scale = np.stack([p.std for p in preps])
+        self.lazy = not self.wc.fast
+        if self.lazy and self.reduced:
+            raise ConfigError(
+                "reduced coordinates need the ls or proctor W-DMD (a basis U^); "
+                f"{self.wc.method!r} gives full-state models."
+            )
         if self.online:
             self.hist = self.id_data[run_sample].copy()  # per run, overwritten by posteriors
             self.m = {
@@ -242,6 +262,9 @@ class _Provider:
             }
             self._identify_runs(np.arange(bsz), start)
             self.uh_at = np.zeros((bsz, t_len, n, r)) if self.reduced else None
+        elif self.lazy:
+            self.cache: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+            self.a_all = self.b_all = None
         else:
             ends = np.arange(big_l - 1, t_len - 1)
             keys = ("A", "B") + (("A_tilde", "B_tilde", "U_hat") if self.reduced else ())
@@ -260,6 +283,41 @@ class _Provider:
             self.a_all, self.b_all = self.all["A"], self.all["B"]
         self.prev_uh = self.basis()
 
+    def robust_model(
+        self, s: int, end: int, data: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """A noise-robust model of sample ``s`` on the window ending at ``end`` (cached)."""
+        from workbench.models.robust import fit_robust
+
+        key = (s, end)
+        if data is None and key in self.cache:
+            return self.cache[key]
+        big_l = self.wc.length
+        x = (self.id_data[s] if data is None else data)[end - big_l + 1 : end + 1].T
+        u = self.u[s, end - big_l + 1 : end].T
+        a, b, _ = fit_robust(
+            x,
+            u,
+            method=self.wc.method,
+            dt=DT,
+            r_diag=self.r_diag[s],
+            rank=self.wc.rank if self.wc.rank < x.shape[0] else None,
+            iv_lags=self.wc.iv_lags,
+            tlsq_rank=self.wc.tlsq_rank,
+            kinematic=self.wc.kinematic,
+            scale=self.scale[s],
+            stabilize_rho=self.wc.stabilize,
+        )
+        if data is None:
+            self.cache[key] = (a, b)
+        return a, b
+
+    def full_model(self, s: int, end: int) -> tuple[np.ndarray, np.ndarray]:
+        """The full-state (A, B) of sample ``s`` identified on the window ending at ``end``."""
+        if self.lazy:
+            return self.robust_model(s, end)
+        return self.a_all[s, end], self.b_all[s, end]
+
     def basis(self) -> np.ndarray | None:
         """U^ of the model each run has in force (reduced coordinates), else None."""
         if not self.reduced:
@@ -270,6 +328,11 @@ class _Provider:
 
     def _identify_runs(self, runs: np.ndarray, k: int) -> None:
         big_l = self.wc.length
+        if self.lazy:
+            for i in runs:
+                a, b = self.robust_model(int(self.run_sample[i]), k - 1, data=self.hist[i])
+                self.m["A"][i], self.m["B"][i] = a, b
+            return
         xw = self.hist[runs, k - big_l : k].transpose(0, 2, 1)  # (K, n, L) ending at k-1
         uw = self.u[self.run_sample[runs], k - big_l : k - 1].transpose(0, 2, 1)
         res = identify_stack(xw, uw, self.wc)
@@ -305,6 +368,17 @@ class _Provider:
             if runs.size and k > self.start:
                 self._identify_runs(runs, k)
             mods = self.m
+        elif self.lazy:
+            self.current = np.where(refresh, k - 1, self.current)
+            if not hasattr(self, "_cur_a"):
+                n_, m_ = self.id_data.shape[2], self.u.shape[2]
+                self._cur_a = np.zeros((want.size, n_, n_))
+                self._cur_b = np.zeros((want.size, n_, m_))
+            for i in np.nonzero(refresh)[0]:
+                self._cur_a[i], self._cur_b[i] = self.robust_model(
+                    int(self.run_sample[i]), int(self.current[i])
+                )
+            mods = {"A": self._cur_a, "B": self._cur_b}
         else:
             self.current = np.where(refresh, k - 1, self.current)
             s = self.run_sample
@@ -445,7 +519,7 @@ def estimate(
     for s in ids:
         if progress is not None:
             progress(f"preparing {s}")
-        preps.append(_prepare(s, source, sensors, cfg.history_s))
+        preps.append(_prepare(s, source, sensors, cfg.history_s, cfg.window.input_lags))
     t_len = preps[0].xs.shape[0]
     if any(p.xs.shape[0] != t_len for p in preps):
         raise DataError("samples have records of different lengths; use one source and history.")
@@ -481,8 +555,15 @@ def estimate(
         if prov.online:
             a_first, b_first = prov.m["A"][i], prov.m["B"][i]
         else:
-            a_first, b_first = prov.a_all[s, start - 1], prov.b_all[s, start - 1]
+            a_first, b_first = prov.full_model(s, start - 1)
         q0[i] = _residual_cov(prov.id_data[s], p.us, a_first, b_first, start - 1, big_l)
+        if cfg.q0_noise_correction and cfg.protocol != "truth":
+            # residuals of noisy windows: e = w + v_{k+1} - A v_k, cov = Q + R + A R A^T
+            rn = np.zeros(n)
+            rn[measured] = p.r_diag
+            q0[i] -= np.diag(rn) + (a_first * rn) @ a_first.T
+            lam, vec = np.linalg.eigh(0.5 * (q0[i] + q0[i].T))
+            q0[i] = (vec * np.maximum(lam, 1e-4 * p.r_diag.mean())) @ vec.T
     q0, _ = project_psd(q0, 1e-6)
     h_run = h
     if cfg.coordinates == "reduced":  # z = U^T x in the first model's basis
@@ -582,7 +663,7 @@ def estimate(
             mods = [_ModelAt(res.A_used[j, k + 1], res.B_used[j, k + 1]) for k in starts]
         elif not prov.online:  # the full-state lift of the reduced model in force
             ends = prov.end_at[i, starts + 1]
-            mods = [_ModelAt(prov.a_all[s, e], prov.b_all[s, e]) for e in ends]
+            mods = [_ModelAt(*prov.full_model(s, int(e))) for e in ends]
         else:
             continue  # reduced coordinates with online identification: not computed (NaN)
         fskill[s] = forecast_skill(

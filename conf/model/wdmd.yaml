@@ -8,3 +8,9 @@ ridge: 0.0        # ridge parameter of ls (0: minimum-norm least squares)
 p: null           # truncation of Omega for proctor (null: n + m)
 refresh: every    # every (paper) | every_n | threshold (method.md §7)
 every_n: 40       # refresh interval for every_n, steps
+iv_lags: 2        # (noise-robust methods only; see conf/model/iv.yaml)
+tlsq_rank: null
+kinematic: false  # impose position = integral of rate (workbench.models.robust)
+stabilize: null   # pull eigenvalues outside this radius back onto it
+input_lags: [0]   # input delays (steps) used as regressors
+min_history_s: 0  # extra record before the segment the method needs (beyond case.history_s)

@@ -46,7 +46,9 @@ def rts_smooth(
     for k in range(t_len - 2, start - 1, -1):
         a_next = a_used[:, k + 1]
         cross = p_post[:, k] @ a_next.transpose(0, 2, 1)  # P_k A^T
-        c = np.linalg.solve(p_prior[:, k + 1], cross.transpose(0, 2, 1)).transpose(0, 2, 1)
+        pp = p_prior[:, k + 1]
+        jitter = 1e-12 * np.einsum("kii->k", pp)[:, None, None] / n * np.eye(n)
+        c = np.linalg.solve(pp + jitter, cross.transpose(0, 2, 1)).transpose(0, 2, 1)
         xs[:, k] = x_post[:, k] + np.einsum("kij,kj->ki", c, xs[:, k + 1] - x_prior[:, k + 1])
         pk = p_post[:, k] + c @ (ps[:, k + 1] - p_prior[:, k + 1]) @ c.transpose(0, 2, 1)
         ps[:, k] = 0.5 * (pk + pk.transpose(0, 2, 1))

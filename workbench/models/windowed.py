@@ -77,6 +77,26 @@ class WindowConfig:
         optimistic protocol).
     const_tol : float
         Relative spread below which an input counts as constant in a window.
+    iv_lags : int
+        Lagged measurements used as instruments (``method="iv"``).
+    tlsq_rank : int, optional
+        Total-least-squares truncation (``method="tls"``; default n).
+    kinematic : bool
+        Impose the position-row kinematics (:mod:`workbench.models.robust`).
+    stabilize : float, optional
+        Pull eigenvalues of each A outside this radius back onto it.
+    input_lags : tuple of int
+        Delays (steps) of the inputs used as regressors: u_k, u_(k-d1), ... The wave
+        excitation of the hull is not a static function of the elevation at the origin (it
+        has frequency-dependent magnitude and phase), so a few delayed elevations let the
+        linear model represent it (an FIR input filter). Default (0,): the paper's u_k only.
+
+    Notes
+    -----
+    ``ls`` and ``proctor`` without ``kinematic``/``stabilize`` use the batched fast path of
+    :class:`WindowedDMDc`; the noise-robust methods (``bcls``, ``iv``, ``tls``) are identified
+    window by window with :func:`workbench.models.robust.fit_robust`, typically on long windows
+    refreshed every few seconds.
     """
 
     length: int = 100
@@ -89,12 +109,33 @@ class WindowConfig:
     every_n: int = 40
     source: str = "measurement"
     const_tol: float = 1e-9
+    iv_lags: int = 2
+    tlsq_rank: int | None = None
+    kinematic: bool = False
+    stabilize: float | None = None
+    input_lags: tuple[int, ...] = (0,)
+
+    @property
+    def fast(self) -> bool:
+        """Whether the batched fast path applies (ls/proctor, no kinematic/stabilisation)."""
+        return self.method in METHODS and not self.kinematic and self.stabilize is None
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
+        from workbench.models.robust import ROBUST_METHODS
+
+        if self.method not in METHODS + ROBUST_METHODS:
             raise ConfigError(
-                f"unknown DMDc method {self.method!r}; expected one of {', '.join(METHODS)}."
+                f"unknown identification method {self.method!r}; expected one of "
+                f"{', '.join(METHODS + ROBUST_METHODS)}."
             )
+        if self.stabilize is not None and not (0 < self.stabilize <= 1):
+            raise ConfigError(f"stabilize must be in (0, 1], got {self.stabilize!r}.")
+        if not self.input_lags or min(self.input_lags) < 0 or self.input_lags[0] != 0:
+            raise ConfigError(
+                f"input_lags must start with 0 and be non-negative, got {self.input_lags!r}."
+            )
+        if self.iv_lags < 1:
+            raise ConfigError(f"iv_lags must be >= 1, got {self.iv_lags!r}.")
         if self.refresh not in REFRESH:
             raise ConfigError(
                 f"unknown refresh policy {self.refresh!r}; expected one of {', '.join(REFRESH)}."
@@ -342,6 +383,12 @@ class WindowedDMDc:
     ) -> None:
         self.x = as_snapshots(snapshots)
         self.u = _check_inputs(self.x, inputs)
+        if not config.fast:
+            raise ConfigError(
+                f"the batched W-DMD handles ls/proctor without kinematic or "
+                f"stabilize; {config.method!r} is identified window by window "
+                "(workbench.models.robust.fit_robust)."
+            )
         self.cfg = config
         self.dt = check_dt(dt)
         self.workers = workers if workers is not None else min(4, os.cpu_count() or 1)

@@ -1,0 +1,80 @@
+"""Noise-robust identification (workbench.models.robust)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from workbench.errors import ConfigError
+from workbench.models.robust import fit_robust, kinematic_rows, stabilize
+from workbench.models.windowed import WindowConfig, WindowedDMDc
+
+
+def noisy_system(n=4, m=1, steps=40_000, noise=0.3, seed=0):
+    rng = np.random.default_rng(seed)
+    a = rng.standard_normal((n, n))
+    a = 0.95 * a / np.max(np.abs(np.linalg.eigvals(a)))
+    b = rng.standard_normal((n, m))
+    u = rng.standard_normal((m, steps - 1))
+    x = np.zeros((n, steps))
+    for k in range(steps - 1):
+        x[:, k + 1] = a @ x[:, k] + b @ u[:, k] + 0.3 * rng.standard_normal(n)
+    y = x + noise * rng.standard_normal(x.shape)
+    return a, b, y, u, np.full(n, noise**2)
+
+
+def rel(a, b):
+    return np.linalg.norm(a - b) / np.linalg.norm(b)
+
+
+def test_least_squares_is_biased_and_the_consistent_estimators_are_not():
+    a, b, y, u, r = noisy_system()
+    a_ls, _, _ = fit_robust(y, u, method="ls", dt=0.025)
+    a_bc, _, _ = fit_robust(y, u, method="bcls", dt=0.025, r_diag=r)
+    a_iv, _, _ = fit_robust(y, u, method="iv", dt=0.025, iv_lags=2)
+    assert rel(a_ls, a) > 0.1  # errors in variables shrink A
+    assert rel(a_bc, a) < 0.05 and rel(a_iv, a) < 0.08
+    assert rel(a_bc, a) < 0.5 * rel(a_ls, a) and rel(a_iv, a) < 0.5 * rel(a_ls, a)
+
+
+def test_tls_runs_through_pydmd():
+    a, _, y, u, _ = noisy_system(n=4, steps=5000)
+    a_t, b_t, _ = fit_robust(y, u, method="tls", dt=0.025, rank=4, tlsq_rank=4)
+    assert a_t.shape == (4, 4) and b_t.shape == (4, 1) and np.all(np.isfinite(a_t))
+
+
+def test_kinematic_rows_follow_the_trapezoid_rule():
+    rng = np.random.default_rng(1)
+    y = rng.standard_normal((4, 2000))
+    u = rng.standard_normal((1, 1999))
+    scale = np.array([2.0, 3.0, 0.5, 0.1])
+    a, b, _ = fit_robust(y, u, method="ls", dt=0.025, kinematic=True, scale=scale)
+    pos, gain = kinematic_rows(4, 0.025, scale)
+    np.testing.assert_allclose(gain, 0.025 * scale[2:] / scale[:2])
+    for i, g in zip(pos, gain, strict=True):
+        expect = np.zeros(4)
+        expect[i] = 1.0
+        expect[2 + i] += 0.5 * g
+        expect = expect + 0.5 * g * a[2 + i]
+        np.testing.assert_allclose(a[i], expect, atol=1e-12)
+        np.testing.assert_allclose(b[i], 0.5 * g * b[2 + i], atol=1e-12)
+
+
+def test_stabilisation_pulls_eigenvalues_inside():
+    a = np.diag([1.2, 0.5, -1.1])
+    a2, moved = stabilize(a, 0.99)
+    assert moved == 2
+    np.testing.assert_allclose(np.sort(np.abs(np.linalg.eigvals(a2))), [0.5, 0.99, 0.99])
+
+
+def test_robust_methods_are_window_configs_and_not_the_fast_path():
+    cfg = WindowConfig(method="iv", length=4000, rank=16, kinematic=True)
+    assert not cfg.fast and WindowConfig().fast
+    with pytest.raises(ConfigError, match="identified window by window"):
+        WindowedDMDc(np.zeros((3, 5000)), np.zeros((1, 4999)), cfg, 0.025)
+    with pytest.raises(ConfigError, match="unknown identification method"):
+        WindowConfig(method="magic")
+    with pytest.raises(ConfigError, match="stabilize must be in"):
+        WindowConfig(stabilize=1.5)
+    with pytest.raises(ConfigError, match="needs the sensor noise"):
+        fit_robust(np.ones((2, 10)), np.ones((1, 9)), method="bcls", dt=0.025)
