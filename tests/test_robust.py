@@ -78,3 +78,16 @@ def test_robust_methods_are_window_configs_and_not_the_fast_path():
         WindowConfig(stabilize=1.5)
     with pytest.raises(ConfigError, match="needs the sensor noise"):
         fit_robust(np.ones((2, 10)), np.ones((1, 9)), method="bcls", dt=0.025)
+
+
+def test_tlsq_projection_equals_pydmds_compute_tlsq():
+    from pydmd.utils import compute_tlsq
+
+    from workbench.models.robust import tlsq_project
+
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal((5, 300))
+    ours = tlsq_project(x[:, :-1], x[:, 1:], 3)
+    ref = compute_tlsq(x[:, :-1], x[:, 1:], 3)
+    np.testing.assert_allclose(ours[0], ref[0], atol=1e-12)
+    np.testing.assert_allclose(ours[1], ref[1], atol=1e-12)

@@ -96,6 +96,9 @@ class EstimationConfig:
         propagated through B (wave excitation forces and rotor-effective wind).
     physics_warmup_s : float
         Seconds the physics KF runs before the analysis segment.
+    physics_bias_std : float
+        Per-step random-walk standard deviation (normalized units) of output-bias states that
+        absorb slow offsets between the linearisation and the record (0: none).
     coordinates : {"full", "reduced"}
         Filter in full coordinates (A = U^ A~ U^T, 16 x 16; default) or in the reduced
         coordinates z = U^T x with H_z = H U^, carried over at each refresh with
@@ -117,6 +120,7 @@ class EstimationConfig:
     physics: bool = True
     physics_input_uncertainty: float = 0.1
     physics_warmup_s: float = 300.0
+    physics_bias_std: float = 0.005
     coordinates: str = "full"
 
     def __post_init__(self) -> None:
@@ -267,6 +271,8 @@ class _Provider:
             self.a_all = self.b_all = None
         else:
             ends = np.arange(big_l - 1, t_len - 1)
+            if self.wc.refresh == "every_n":  # only the windows the policy will use
+                ends = np.arange(start - 1, t_len - 1, self.wc.every_n)
             keys = ("A", "B") + (("A_tilde", "B_tilde", "U_hat") if self.reduced else ())
             shapes = {
                 "A": (n, n),
@@ -416,7 +422,16 @@ def _physics_estimates(
     k1 = int(np.nonzero(seg)[0][-1]) + 1
     kstart = max(0, k0 - int(round(cfg.physics_warmup_s / DT)))
     force, rotor = physics_inputs(model, full["Wave1Elev"].values, full["Wind1VelX"].values)
-    u_op = float(rotor[kstart:k1].mean())
+    # quasi-static operating point: a trailing 30 s mean of the rotor-effective wind; the
+    # outputs' equilibrium follows it (static map, interpolated), the linear dynamics are those
+    # at the mean operating wind of the run (quasi-LPV) - this keeps ramps and slow wind
+    # changes from appearing as large constant errors of the slow channels
+    nav = int(round(30.0 / DT))
+    csum = np.concatenate([[0.0], np.cumsum(rotor)])
+    idx = np.arange(rotor.size)
+    lo = np.maximum(0, idx - nav + 1)
+    u_slow = (csum[idx + 1] - csum[lo]) / (idx + 1 - lo)
+    u_op = float(u_slow[kstart:k1].mean())
     measured = np.array([s in sensors.measured for s in STATES])
     y = ((state_matrix(full, "measurement") - prep.mean) / prep.std)[:, measured]
     noise = np.array([full[f"{s}_meas"].attrs["noise_std"] for s in sensors.measured])
@@ -442,22 +457,46 @@ def _physics_estimates(
     w[:, :6] = force
     w[:-1, 6:12] = force[1:]
     w[-1, 6:12] = force[-1]
-    w[:, 12] = rotor - u_op
-    w[:-1, 13] = rotor[1:] - u_op
-    w[-1, 13] = rotor[-1] - u_op
+    w[:, 12] = rotor - u_slow
+    w[:-1, 13] = rotor[1:] - u_slow[:-1]
+    w[-1, 13] = rotor[-1] - u_slow[-1]
+    grid = np.linspace(u_slow[kstart:k1].min(), u_slow[kstart:k1].max(), 9)
+    y_static = np.array([_static_outputs(model, float(ug), current) for ug in grid])
+    y_eq = np.array([np.interp(u_slow, grid, y_static[:, j]) for j in range(len(STATES))]).T
+    y_eq += lm.y_op - _static_outputs(model, u_op, current)  # the linearisation's own offsets
     c_all = lm.C / prep.std[:, None]
     d_all = lm.D / prep.std[:, None]
-    off_all = (lm.y_op - prep.mean) / prep.std
+    off_all = np.zeros(len(STATES))
     c, d, offset = c_all[measured], d_all[measured], off_all[measured]
     r = np.diag((noise / prep.std[measured]) ** 2)
     wstd = w[kstart:k0].std(axis=0)
     q = lm.B @ np.diag((cfg.physics_input_uncertainty * wstd) ** 2) @ lm.B.T
     q += 1e-12 * np.eye(lm.order)
-    gain = steady_state_gain(lm.A, c, q, r)
+    a_m, b_m = lm.A, lm.B
+    if cfg.physics_bias_std > 0:  # random-walk output biases absorb slow model offsets
+        nb, nq, na = len(STATES), c.shape[0], lm.A.shape[0]
+        a_m = np.block([[lm.A, np.zeros((na, nb))], [np.zeros((nb, na)), np.eye(nb)]])
+        b_m = np.vstack([lm.B, np.zeros((nb, lm.B.shape[1]))])
+        c = np.hstack([c, np.eye(nb)[measured]])
+        c_all = np.hstack([c_all, np.eye(nb)])
+        q = np.block(
+            [[q, np.zeros((na, nb))], [np.zeros((nb, na)), cfg.physics_bias_std**2 * np.eye(nb)]]
+        )
+        del nq
+    gain = steady_state_gain(a_m, c, q, r)
+    y = y - ((y_eq - prep.mean) / prep.std)[:, measured]  # deviation from the equilibrium
     est = run_steady_state(
-        lm.A, lm.B, c, d, offset, gain, y, w, kstart, k1, outputs=(c_all, d_all, off_all)
+        a_m, b_m, c, d, offset, gain, y, w, kstart, k1, outputs=(c_all, d_all, off_all)
     )
+    est += (y_eq - prep.mean) / prep.std
     return est[seg]
+
+
+def _static_outputs(model, wind: float, current: float) -> np.ndarray:
+    """The 16 outputs (physical units) at the static equilibrium for a steady wind."""
+    st = model.steady_state(wind, current)
+    q = st["q"] * np.r_[1, 1, 1, 180 / np.pi, 180 / np.pi, 180 / np.pi, 1]
+    return np.concatenate([q, [st["omega"] * 30 / np.pi], np.zeros(8)])
 
 
 def _residual_cov(
@@ -557,7 +596,7 @@ def estimate(
         else:
             a_first, b_first = prov.full_model(s, start - 1)
         q0[i] = _residual_cov(prov.id_data[s], p.us, a_first, b_first, start - 1, big_l)
-        if cfg.q0_noise_correction and cfg.protocol != "truth":
+        if cfg.q0_noise_correction and cfg.protocol == "measurement":
             # residuals of noisy windows: e = w + v_{k+1} - A v_k, cov = Q + R + A R A^T
             rn = np.zeros(n)
             rn[measured] = p.r_diag

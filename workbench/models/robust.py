@@ -17,8 +17,9 @@ vectors of X'~), optionally with the kinematic structure imposed and the spectru
   least squares when there are more instruments than regressors.
 * ``tls`` — total-least-squares de-biased DMDc (Hemati, Rowley, Deem & Cattafesta 2017,
   "De-biasing the dynamic mode decomposition for applied Koopman spectral analysis of noisy
-  datasets", TCFD 31) through PyDMD's ``DMDc(tlsq_rank=...)``: X~ and X'~ projected onto the
-  dominant ``tlsq_rank``-dimensional subspace of [X~; X'~] before the regression.
+  datasets", TCFD 31): X~ and X'~ projected onto the dominant ``tlsq_rank``-dimensional
+  subspace of [X~; X'~] (PyDMD's ``compute_tlsq``) before the regression. (PyDMD's ``DMDc``
+  takes a ``tlsq_rank`` argument but does not apply it.)
 * ``kinematic=True`` — known structure (any base method): the position rows are not identified
   but follow x_{k+1} = x_k + dt (v_k + v_{k+1})/2 (trapezoid) in physical units, mapped to the
   scaled coordinates with the channel scales; only the 8 rate rows are estimated.
@@ -27,8 +28,6 @@ vectors of X'~), optionally with the kinematic structure imposed and the spectru
 """
 
 from __future__ import annotations
-
-import warnings
 
 import numpy as np
 
@@ -81,16 +80,39 @@ def _iv(x, u, lags):
     return theta, n
 
 
-def _tls(x, u, rank, tlsq_rank):
-    from pydmd import DMDc
+def tlsq_project(xk: np.ndarray, xp: np.ndarray, tlsq_rank: int) -> tuple[np.ndarray, np.ndarray]:
+    """PyDMD's ``compute_tlsq`` projection without its N x N matrix.
 
-    ref = DMDc(svd_rank=int(rank), svd_rank_omega=-1, tlsq_rank=int(tlsq_rank))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        ref.fit(x, u)
-    basis = np.real(np.asarray(ref.basis))
-    a = basis @ np.real(np.asarray(ref.operator.as_numpy_array)) @ basis.T
-    return np.hstack([a, np.real(np.asarray(ref.B))])
+    Projects X and X' onto the ``tlsq_rank`` leading right singular vectors of [X; X'] as
+    ``pydmd.utils.compute_tlsq`` does, but as (X V^T) V instead of X (V^T V), which for a
+    24 000-snapshot window avoids a 4.6 GB intermediate (tested equal to PyDMD's).
+
+    Parameters
+    ----------
+    xk, xp : numpy.ndarray
+        (n, N) snapshot pairs.
+    tlsq_rank : int
+        Truncation rank (0: no projection).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        The projected pairs.
+    """
+    if tlsq_rank == 0:
+        return xk, xp
+    vt = np.linalg.svd(np.vstack([xk, xp]), full_matrices=False)[2][: int(tlsq_rank)]
+    return (xk @ vt.T) @ vt, (xp @ vt.T) @ vt
+
+
+def _tls(x, u, rank, tlsq_rank):
+    # PyDMD's DMDc accepts tlsq_rank but does not apply it (its fit skips compute_tlsq); the
+    # de-biasing projection is PyDMD's (tlsq_project), followed by the least-squares DMDc
+    # regression of the projected pairs (Proctor's form at p = n + m equals it)
+    xk, xp = tlsq_project(x[:, :-1], x[:, 1:], int(tlsq_rank))
+    omega = np.vstack([np.real(xk), u])
+    theta = np.linalg.lstsq(omega.T, np.real(xp).T, rcond=None)[0].T
+    return _project(theta, np.real(xp), rank)
 
 
 def stabilize(a: np.ndarray, rho: float) -> tuple[np.ndarray, int]:
@@ -208,7 +230,7 @@ def fit_robust(
         raise ConfigError(
             f"unknown identification method {method!r}; expected ls, {', '.join(ROBUST_METHODS)}."
         )
-    if method != "tls":
+    if method != "tls":  # (tls projects inside, on its de-biased X')
         theta = _project(theta, xp, rank)
     a, b_kept = theta[:, :n], theta[:, n:]
     b = np.zeros((n, u.shape[0]))
