@@ -473,16 +473,16 @@ def _physics_estimates(
     q = lm.B @ np.diag((cfg.physics_input_uncertainty * wstd) ** 2) @ lm.B.T
     q += 1e-12 * np.eye(lm.order)
     a_m, b_m = lm.A, lm.B
-    if cfg.physics_bias_std > 0:  # random-walk output biases absorb slow model offsets
-        nb, nq, na = len(STATES), c.shape[0], lm.A.shape[0]
+    if cfg.physics_bias_std > 0:  # random-walk biases of the measured outputs absorb slow
+        # offsets between the linearisation and the record (unmeasured ones would be unobservable)
+        nb, na = int(measured.sum()), lm.A.shape[0]
         a_m = np.block([[lm.A, np.zeros((na, nb))], [np.zeros((nb, na)), np.eye(nb)]])
         b_m = np.vstack([lm.B, np.zeros((nb, lm.B.shape[1]))])
-        c = np.hstack([c, np.eye(nb)[measured]])
-        c_all = np.hstack([c_all, np.eye(nb)])
+        c = np.hstack([c, np.eye(nb)])
+        c_all = np.hstack([c_all, np.eye(len(STATES))[:, measured]])
         q = np.block(
             [[q, np.zeros((na, nb))], [np.zeros((nb, na)), cfg.physics_bias_std**2 * np.eye(nb)]]
         )
-        del nq
     gain = steady_state_gain(a_m, c, q, r)
     y = y - ((y_eq - prep.mean) / prep.std)[:, measured]  # deviation from the equilibrium
     est = run_steady_state(
