@@ -91,3 +91,14 @@ def test_tlsq_projection_equals_pydmds_compute_tlsq():
     ref = compute_tlsq(x[:, :-1], x[:, 1:], 3)
     np.testing.assert_allclose(ours[0], ref[0], atol=1e-12)
     np.testing.assert_allclose(ours[1], ref[1], atol=1e-12)
+
+
+def test_stabilisation_is_recorded_in_the_experiment():
+    from workbench.estimate import EstimationConfig, estimate
+
+    wc = WindowConfig(method="bcls", length=4000, rank=16, refresh="every_n", every_n=800,
+                      stabilize=0.999)
+    ds = estimate("S1", EstimationConfig(window=wc, history_s=130, keep_series=False,
+                                         physics=False))
+    assert "stabilized_eigs" in ds and int(ds["stabilized_eigs"].sum()) >= 0
+    assert '"stabilize": 0.999' in ds.attrs["settings"]

@@ -248,6 +248,7 @@ class _Provider:
         self.current = np.full(bsz, big_l - 1)
         self.end_at = np.full((bsz, t_len), big_l - 1)  # window end in force at each step
         self.r_diag = np.stack([p.r_diag for p in preps])
+        self.moved = np.zeros(len(preps), int)  # eigenvalues moved by the stabilisation
         self.scale = np.stack([p.std for p in preps])
         self.lazy = not self.wc.fast
         if self.lazy and self.reduced:
@@ -301,7 +302,7 @@ class _Provider:
         big_l = self.wc.length
         x = (self.id_data[s] if data is None else data)[end - big_l + 1 : end + 1].T
         u = self.u[s, end - big_l + 1 : end].T
-        a, b, _ = fit_robust(
+        a, b, info = fit_robust(
             x,
             u,
             method=self.wc.method,
@@ -314,6 +315,7 @@ class _Provider:
             scale=self.scale[s],
             stabilize_rho=self.wc.stabilize,
         )
+        self.moved[s] += info["moved_eigs"]
         if data is None:
             self.cache[key] = (a, b)
         return a, b
@@ -811,6 +813,15 @@ def estimate(
             ("sample", "variable"),
             std,
             {"units": "see variable_units", "long_name": "scaler standard deviation"},
+        ),
+        "stabilized_eigs": (
+            ("sample",),
+            prov.moved,
+            {
+                "units": "1",
+                "long_name": "eigenvalues pulled inside the stability radius over all "
+                "identified windows (model.stabilize)",
+            },
         ),
         "freq_dmd": (
             ("sample",),
