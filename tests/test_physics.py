@@ -75,3 +75,22 @@ def test_physics_kf_is_an_estimator_of_every_comparison():
     assert float(ds["ratio_to_measure"].sel(sample="S13", estimator="physics_kf")) < 0.3
     off = estimate("S13", EstimationConfig(keep_series=False, physics=False))
     assert "physics_kf" not in off["estimator"].values
+
+
+def test_steady_state_filter_matches_the_textbook_recursion_with_missing_steps():
+    rng = np.random.default_rng(3)
+    n, q, m, t = 5, 2, 3, 300
+    a = 0.9 * np.eye(n) + 0.05 * rng.standard_normal((n, n))
+    b, c, d = rng.standard_normal((n, m)), rng.standard_normal((q, n)), rng.standard_normal((q, m))
+    off = rng.standard_normal(q)
+    k = steady_state_gain(a, c, 0.1 * np.eye(n), 0.3 * np.eye(q))
+    w, y = rng.standard_normal((t, m)), rng.standard_normal((t, q))
+    y[[40, 41, 200], 1] = np.nan  # dropouts: pure prediction steps
+    c_out, d_out, off_out = rng.standard_normal((4, n)), rng.standard_normal((4, m)), np.ones(4)
+    got = run_steady_state(a, b, c, d, off, k, y, w, 10, 250, outputs=(c_out, d_out, off_out))
+    xi, ref = np.zeros(n), np.full((t, 4), np.nan)
+    for j in range(11, 250):
+        xp = a @ xi + b @ w[j - 1]
+        xi = xp + k @ (y[j] - c @ xp - d @ w[j] - off) if np.isfinite(y[j]).all() else xp
+        ref[j] = c_out @ xi + d_out @ w[j] + off_out
+    np.testing.assert_allclose(got, ref, rtol=1e-10, atol=1e-12)

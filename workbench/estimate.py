@@ -76,6 +76,9 @@ class EstimationConfig:
         Add the RTS smoother of the ``kf`` variant (needs ``kf`` among the filters).
     history_s : float
         Seconds of record before the analysis segment (windows, warm-up, calibration).
+    segment_s : float
+        Length of the analysis segment from its start, s: the paper's 40 s, or shorter for quick
+        looks and smoke tests (metrics then cover only that part; recorded on the result).
     horizons_s : tuple of float
         Forecast-skill horizons, s.
     forecast_stride_s : float
@@ -113,6 +116,7 @@ class EstimationConfig:
     protocol: str = "measurement"
     smoother: bool = True
     history_s: float = 20.0
+    segment_s: float = 40.0
     horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
     forecast_stride_s: float = 1.0
     keep_series: bool = True
@@ -153,6 +157,11 @@ class EstimationConfig:
                 f"calibration and horizon before the segment), got "
                 f"{self.history_s} s."
             )
+        if not (max(self.horizons_s) < self.segment_s <= 40.0):
+            raise ConfigError(
+                f"segment_s must be longer than the longest forecast horizon "
+                f"({max(self.horizons_s):g} s) and at most the paper's 40 s, got {self.segment_s}."
+            )
         if self.history_s < self.window.length * DT:
             raise ConfigError(
                 f"history_s ({self.history_s} s) must cover one window "
@@ -175,12 +184,30 @@ class _Prepared:
     ys: np.ndarray  # (T, n) scaled measurements (NaN if missing / unmeasured)
     us: np.ndarray  # (T, m) scaled inputs
     r_diag: np.ndarray  # (q,) known noise variance, scaled
+    phys: np.ndarray | None = None  # (Tseg, n) physics-KF estimates, scaled
 
 
 def _prepare(
-    sample: str, source, sensors: SensorModel, history_s: float, input_lags: tuple[int, ...] = (0,)
+    sample: str,
+    source,
+    sensors: SensorModel,
+    history_s: float,
+    input_lags: tuple[int, ...] = (0,),
+    *,
+    segment_s: float = 40.0,
+    cfg: EstimationConfig | None = None,
 ) -> _Prepared:
-    ds = load_sample(sample, source=source, sensors=sensors, history_s=history_s)
+    full = load_sample(sample, source=source, sensors=sensors, span="record")
+    seg_full = full["in_segment"].values.astype(bool)
+    i0 = int(np.argmax(seg_full))
+    n_seg = int(round(segment_s / DT))
+    if n_seg < int(seg_full.sum()):  # a shortened analysis segment (quick looks, smoke tests)
+        seg_full = seg_full.copy()
+        seg_full[i0 + n_seg :] = False
+        full["in_segment"].values[:] = seg_full
+        full.attrs["segment_end_s"] = float(full["time"].values[i0 + n_seg - 1] + DT)
+    i1 = i0 + int(seg_full.sum())
+    ds = full.isel(time=slice(max(0, i0 - int(round(history_s / DT))), i1))
     seg = ds["in_segment"].values.astype(bool)
     x = state_matrix(ds, "truth")
     y = state_matrix(ds, "measurement")
@@ -204,7 +231,36 @@ def _prepare(
         um, us_ = np.zeros(u.shape[1]), np.ones(u.shape[1])
     noise = np.array([ds[f"{s}_meas"].attrs["noise_std"] for s in sensors.measured])
     r_diag = (noise / std[measured]) ** 2
-    return _Prepared(sample, ds, seg, mean, std, (x - mean) / std, (y - mean) / std, u, r_diag)
+    prep = _Prepared(sample, ds, seg, mean, std, (x - mean) / std, (y - mean) / std, u, r_diag)
+    if cfg is not None and cfg.physics:
+        prep.phys = _physics_memo(sample, source, sensors, prep, cfg, full)
+    return prep
+
+
+_PHYSICS_MEMO: dict[tuple, np.ndarray | None] = {}
+
+
+def _physics_memo(sample, source, sensors, prep, cfg, full) -> np.ndarray | None:
+    """The physics-KF estimates, memoised in the process (sweeps repeat them per setting).
+
+    The key holds everything the estimates depend on: sample, source, sensor model, segment
+    length and the physics settings; the function is deterministic, so a hit is exact.
+    """
+    src = source if source is not None else BuiltinSource()
+    key = (
+        sample,
+        repr(src),
+        repr(sensors),
+        int(prep.seg.sum()),
+        cfg.physics_input_uncertainty,
+        cfg.physics_warmup_s,
+        cfg.physics_bias_std,
+    )
+    if key not in _PHYSICS_MEMO:
+        if len(_PHYSICS_MEMO) >= 128:
+            _PHYSICS_MEMO.pop(next(iter(_PHYSICS_MEMO)))
+        _PHYSICS_MEMO[key] = _physics_estimates(sample, src, sensors, prep, cfg, full)
+    return _PHYSICS_MEMO[key]
 
 
 def _fill_gaps(y: np.ndarray) -> np.ndarray:
@@ -405,7 +461,12 @@ class _Provider:
 
 
 def _physics_estimates(
-    sample: str, source, sensors: SensorModel, prep: _Prepared, cfg: EstimationConfig
+    sample: str,
+    source,
+    sensors: SensorModel,
+    prep: _Prepared,
+    cfg: EstimationConfig,
+    full: xr.Dataset | None = None,
 ) -> np.ndarray | None:
     """Scaled estimates of the 16 states by the physics KF over the sample's segment, or None."""
     from workbench.data.simulate import SimulatorParams
@@ -418,7 +479,8 @@ def _physics_estimates(
         return None
     params = src.params if src.params is not None else SimulatorParams()
     model = _model(params)
-    full = load_sample(sample, source=src, sensors=sensors, span="record")
+    if full is None:
+        full = load_sample(sample, source=src, sensors=sensors, span="record")
     seg = full["in_segment"].values.astype(bool)
     k0 = int(np.argmax(seg))
     k1 = int(np.nonzero(seg)[0][-1]) + 1
@@ -557,10 +619,20 @@ def estimate(
             "protocol=truth with a partial sensor layout."
         )
     preps = []
-    for s in ids:
+    for i_s, s in enumerate(ids):
         if progress is not None:
-            progress(f"preparing {s}")
-        preps.append(_prepare(s, source, sensors, cfg.history_s, cfg.window.input_lags))
+            progress(f"preparing {s} ({i_s + 1}/{len(ids)})")
+        preps.append(
+            _prepare(
+                s,
+                source,
+                sensors,
+                cfg.history_s,
+                cfg.window.input_lags,
+                segment_s=cfg.segment_s,
+                cfg=cfg,
+            )
+        )
     t_len = preps[0].xs.shape[0]
     if any(p.xs.shape[0] != t_len for p in preps):
         raise DataError("samples have records of different lengths; use one source and history.")
@@ -642,12 +714,7 @@ def estimate(
     # --- assemble estimates over the segment
     seg = preps[0].seg
     steps = np.nonzero(seg)[0]
-    phys = []
-    if cfg.physics:
-        for s_, p_ in zip(ids, preps, strict=True):
-            if progress is not None:
-                progress(f"physics KF on the simulator's linearisation ({s_})")
-            phys.append(_physics_estimates(s_, source, sensors, p_, cfg))
+    phys = [p_.phys for p_ in preps] if cfg.physics else []
     has_phys = bool(phys) and all(p_ is not None for p_ in phys)
     methods = (
         ["measure", "dmd_prior", *names]

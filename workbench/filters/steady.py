@@ -71,15 +71,30 @@ def run_steady_state(
     numpy.ndarray
         (T, p) output estimates (NaN outside the filtered steps).
     """
-    xi = np.zeros(a.shape[0])
     c_out, d_out, off_out = outputs if outputs is not None else (c, d, offset)
+    n = a.shape[0]
     out = np.full((y.shape[0], c_out.shape[0]), np.nan)
-    bw = w @ b.T
-    dw = w @ d.T + offset
-    dw_out = w @ d_out.T + off_out
-    for k in range(start + 1, stop):
-        xp = a @ xi + bw[k - 1]
-        yk = y[k]
-        xi = xp + gain @ (yk - (c @ xp + dw[k])) if np.all(np.isfinite(yk)) else xp
-        out[k] = c_out @ xi + dw_out[k]
+    if stop <= start + 1:
+        return out
+    # with M = I - K C the update is xi_k = M A xi_{k-1} + M B w_{k-1} + K (y_k - D w_k - c):
+    # one matrix-vector product per step, the drive term computed for all steps at once
+    ks = np.arange(start + 1, stop)
+    wk, wp, yk = w[ks], w[ks - 1], y[ks]
+    m = np.eye(n) - gain @ c
+    f = m @ a
+    ok = np.all(np.isfinite(yk), axis=1)
+    bw = wp @ b.T
+    drive = bw @ m.T + np.nan_to_num(yk - wk @ d.T - offset) @ gain.T
+    drive[~ok] = bw[~ok]  # a step with a missing component is a pure prediction
+    xs = np.empty((ks.size, n))
+    xi = np.zeros(n)
+    if ok.all():
+        for i in range(ks.size):
+            xi = f @ xi + drive[i]
+            xs[i] = xi
+    else:
+        for i in range(ks.size):
+            xi = (f if ok[i] else a) @ xi + drive[i]
+            xs[i] = xi
+    out[ks] = xs @ c_out.T + wk @ d_out.T + off_out
     return out
