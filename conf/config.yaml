@@ -1,7 +1,8 @@
 # The default experiment of `python -m workbench`.
 # Config groups mirror the code: data (workbench.data.sources), case (the DLC matrix),
 # sensors (workbench.data.sensors), model (workbench.models.windowed), filter
-# (workbench.filters), protocol (workbench.estimate).
+# (workbench.filters), protocol (workbench.estimate); sweep/ holds ready-made multiruns
+# (`python -m workbench +sweep=rank`).
 defaults:
   - data: builtin
   - case: default
@@ -11,13 +12,28 @@ defaults:
   - protocol: measurement
   - _self_
 
-save: true        # write the result dataset (estimate.nc) into the run directory
+save: true        # write result.nc and run.json into the job directory (and the job store)
+resume: true      # serve a job whose identical config (hash) finished before from the store
+series: auto      # time series kept: auto (all for <= 4 samples, else S1, S5, S6), all, none, [ids]
+sweep_name: adhoc # name of the sweep folder (sweep files set it)
 
 hydra:
   run:
-    dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
+  sweep:
+    # one folder per launch: the time stamp plus a per-launch id (no collisions)
+    dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/sweeps/${sweep_name}/${now:%Y-%m-%d_%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
   job:
     chdir: false
+    config:
+      override_dirname:
+        kv_sep: "="
+        item_sep: ","
+        exclude_keys: [sweep, data.dir, hydra.launcher.n_jobs, save, resume]
+  callbacks:
+    collect:
+      _target_: workbench.hydra_callbacks.CollectResults
   job_logging:
     root:
       level: WARNING    # third-party chatter (PyDMD logs every fit at INFO on the root logger)

@@ -83,8 +83,10 @@ class EstimationConfig:
         Forecast-skill horizons, s.
     forecast_stride_s : float
         Spacing of forecast start points in the segment, s.
-    keep_series : bool
-        Keep the truth and estimate time series in the result (else metrics only).
+    keep_series : bool or tuple of str
+        Keep the truth and estimate time series in the result: True (all samples), False
+        (metrics only) or the sample ids whose series are kept (the others' are NaN, which
+        costs nothing in a compressed file; a matrix job keeps a few showcase samples).
     q0_noise_correction : bool
         When the windows are built from measurements, subtract the sensor-noise part
         R + A R A^T from the residual covariance that initialises Q (the residual of a noisy
@@ -119,7 +121,7 @@ class EstimationConfig:
     segment_s: float = 40.0
     horizons_s: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0)
     forecast_stride_s: float = 1.0
-    keep_series: bool = True
+    keep_series: bool | tuple[str, ...] = True
     q0_noise_correction: bool = True
     physics: bool = True
     physics_input_uncertainty: float = 0.1
@@ -296,6 +298,8 @@ class _Provider:
         big_l = self.wc.length
         t_len = preps[0].xs.shape[0]
         self.u = np.stack([p.us for p in preps])  # (S, T, m)
+        if not self.wc.control:  # plain DMD: no input regressors, B = 0
+            self.u = np.zeros_like(self.u)
         self.online = cfg.protocol == "estimate"
         ids = [p.xs if cfg.protocol == "truth" else _fill_gaps(p.ys) for p in preps]
         self.id_data = np.stack(ids)  # (S, T, n) identification data (estimate: history only)
@@ -330,6 +334,8 @@ class _Provider:
             ends = np.arange(big_l - 1, t_len - 1)
             if self.wc.refresh == "every_n":  # only the windows the policy will use
                 ends = np.arange(start - 1, t_len - 1, self.wc.every_n)
+            elif self.wc.refresh == "never":
+                ends = np.array([start - 1])
             keys = ("A", "B") + (("A_tilde", "B_tilde", "U_hat") if self.reduced else ())
             shapes = {
                 "A": (n, n),
@@ -418,6 +424,8 @@ class _Provider:
             refresh = np.ones(want.size, bool)
         elif policy == "every_n":
             refresh = np.full(want.size, (k - self.start) % self.wc.every_n == 0)
+        elif policy == "never":
+            refresh = np.zeros(want.size, bool)
         else:
             refresh = want.copy()
         if k == self.start:
@@ -908,7 +916,12 @@ def estimate(
             diags[d],
             {"units": "1", "long_name": d.replace("_", " ")},
         )
-    if cfg.keep_series:
+    if cfg.keep_series is not False:
+        if cfg.keep_series is not True:  # series of the listed samples only
+            hide = np.array([s_ not in set(cfg.keep_series) for s_ in ids])
+            truth = truth.copy()
+            truth[hide] = np.nan
+            est[hide] = np.nan
         coords["step"] = ("step", np.arange(steps.size), {"long_name": "step in the segment"})
         times = np.stack([p.ds["time"].values[seg] for p in preps])
         dv["time"] = (("sample", "step"), times, {"units": "s", "long_name": "simulation time"})

@@ -36,7 +36,17 @@ def key_hash(key: object) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def write_netcdf_atomic(ds: xr.Dataset, path: Path) -> None:
+def _umask_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+#: Permissions of written files: what a plain ``open`` would give (mkstemp makes them 0600).
+_FILE_MODE = _umask_mode()
+
+
+def write_netcdf_atomic(ds: xr.Dataset, path: Path, encoding: dict | None = None) -> None:
     """Write a dataset to ``path`` through a temporary file and an atomic rename.
 
     Parameters
@@ -45,12 +55,15 @@ def write_netcdf_atomic(ds: xr.Dataset, path: Path) -> None:
         Dataset to write (netCDF4).
     path : Path
         Destination; its folder is created if needed.
+    encoding : dict, optional
+        Per-variable encoding (compression) passed to ``to_netcdf``.
     """
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        ds.to_netcdf(tmp)
+        ds.to_netcdf(tmp, encoding=encoding)
+        os.chmod(tmp, _FILE_MODE)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -31,7 +31,7 @@ is zero, recorded in ``dropped``).
 
 Refresh policies: ``every`` (the paper's: a new model every step), ``every_n`` (every n steps),
 ``threshold`` (only when the filter's forecast-error test fires; the filter calls
-:meth:`WindowedDMDc.identify` at those steps).
+:meth:`WindowedDMDc.identify` at those steps), ``never`` (one fixed model).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ from workbench.errors import ConfigError, DataError
 from workbench.models._checks import as_snapshots, check_dt, check_rank
 from workbench.models.dmdc import METHODS, DMDcModel, _check_inputs
 
-REFRESH = ("every", "every_n", "threshold")
+REFRESH = ("every", "every_n", "threshold", "never")
 SOURCES = ("measurement", "estimate", "truth")
 
 
@@ -68,8 +68,10 @@ class WindowConfig:
         Ridge parameter for ``"ls"``.
     p : int, optional
         Truncation of Omega for ``"proctor"`` (default n + m).
-    refresh : {"every", "every_n", "threshold"}
-        When a new model replaces the one in force.
+    refresh : {"every", "every_n", "threshold", "never"}
+        When a new model replaces the one in force (``never``: the model identified on the
+        window before the filter starts is kept throughout — a fixed (A, B), the paper's
+        §4.1.3 DMDc).
     every_n : int
         Refresh interval for ``"every_n"``, steps.
     source : {"measurement", "estimate", "truth"}
@@ -85,6 +87,9 @@ class WindowConfig:
         Impose the position-row kinematics (:mod:`workbench.models.robust`).
     stabilize : float, optional
         Pull eigenvalues of each A outside this radius back onto it.
+    control : bool
+        Identify with the inputs (DMD with control, default); False gives plain DMD,
+        x_(k+1) = A x_k: the inputs are withheld from the regression and B is zero.
     input_lags : tuple of int
         Delays (steps) of the inputs used as regressors: u_k, u_(k-d1), ... The wave
         excitation of the hull is not a static function of the elevation at the origin (it
@@ -114,6 +119,7 @@ class WindowConfig:
     kinematic: bool = False
     stabilize: float | None = None
     input_lags: tuple[int, ...] = (0,)
+    control: bool = True
 
     @property
     def fast(self) -> bool:
@@ -600,6 +606,8 @@ def refresh_schedule(
     latest = steps - 1
     if config.refresh == "every":
         return latest
+    if config.refresh == "never":
+        return np.full_like(latest, latest[0])
     if config.refresh == "every_n":
         first = latest[0]
         return first + ((latest - first) // config.every_n) * config.every_n

@@ -1,0 +1,5 @@
+# The whole DLC matrix: 8 load cases x 4 segments = 32 samples, batched in one job.
+name: matrix
+samples: all
+history_s: 20.0
+segment_s: 40.0

@@ -1,0 +1,7 @@
+# @package _global_
+# Paper point: rank 6, identified on the filter's own posteriors (causal), segment-A samples.
+defaults:
+  - override /protocol: estimate
+case:
+  name: segments_A
+  samples: "segments:A"
