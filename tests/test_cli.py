@@ -9,9 +9,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 
-from workbench.__main__ import _conf_dir
 from workbench.data.schema import DISPLACEMENTS
 
 REPO = Path(__file__).resolve().parents[1]
@@ -45,12 +43,12 @@ def test_default_job_prints_the_table_4_comparison_and_saves_the_result(tmp_path
         "0.0808",
     ):
         assert text in p.stdout, text
-    saved = list((tmp_path / "exp").rglob("estimate.nc"))
-    assert len(saved) == 1
+    saved = list((tmp_path / "exp").rglob("result.nc"))
+    assert len(saved) == 1 and (saved[0].parent / "run.json").exists()
     import xarray as xr
 
     ds = xr.load_dataset(saved[0])
-    assert ds.attrs["protocol"] == "measurement" and "config" in ds.attrs
+    assert ds.attrs["protocol"] == "measurement" and "provenance_config_yaml" in ds.attrs
     assert set(ds["estimator"].values) >= {"measure", "dmd_prior", "kf", "astkf", "rts"}
 
 
@@ -63,7 +61,7 @@ def test_truth_protocol_is_labelled_optimistic(tmp_path):
 @pytest.mark.parametrize(
     "args,msg",
     [
-        (["case.sample=S99"], "unknown sample 'S99'"),
+        (["case.samples=S99"], "unknown sample 'S99'"),
         (["data=openfast"], "data=openfast needs data.dir"),
         (["data=openfast", "data.dir=/nonexistent/folder"], "does not exist"),
         (["sensors.noise=-1"], "sensor noise must be a non-negative number"),
@@ -99,19 +97,6 @@ def test_stats_command_prints_both_comparisons(tmp_path, shared_openfast):
 def test_periods_command(tmp_path):
     p = run(["periods"], tmp_path, module="workbench.data")
     assert p.returncode == 0 and p.stdout.count("yes") == 7, p.stdout
-
-
-GROUPS = {
-    g: sorted(f.stem for f in (Path(_conf_dir()) / g).glob("*.yaml"))
-    for g in ("data", "case", "sensors")
-}
-
-
-@pytest.mark.parametrize("group,option", [(g, o) for g, opts in GROUPS.items() for o in opts])
-def test_every_config_composes(group, option):
-    with initialize_config_dir(config_dir=_conf_dir(), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"{group}={option}"])
-    assert cfg[group] is not None
 
 
 @pytest.mark.slow

@@ -353,7 +353,7 @@ def main() -> int:
 
     from workbench import hydra_callbacks
 
-    os.environ.setdefault("WORKBENCH_LAUNCH_ID", secrets.token_hex(3))
+    os.environ["WORKBENCH_LAUNCH_ID"] = secrets.token_hex(3)  # per launch; workers inherit it
     debug = bool(os.environ.get("WORKBENCH_DEBUG"))
     os.environ["HYDRA_FULL_ERROR"] = "1"  # let composition errors reach us (below)
     try:

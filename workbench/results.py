@@ -254,6 +254,7 @@ def provenance(
         "wall_s": round(float(wall_s), 3),
         "served_from": served_from,
         "host": socket.gethostname(),
+        "pid": os.getpid(),
         "platform": platform.platform(),
         "packages": package_versions(),
         "seeds": seeds or {},
@@ -291,7 +292,11 @@ def parse_value(value: str) -> object:
     return value
 
 
-def swept_from_overrides(overrides: list[str], exclude=("hydra", "sweep")) -> dict[str, object]:
+#: Override keys that are not parameters of the result (no dimension).
+NOT_SWEPT = ("hydra", "sweep", "save", "resume", "series", "sweep_name")
+
+
+def swept_from_overrides(overrides: list[str], exclude=NOT_SWEPT) -> dict[str, object]:
     """The swept parameters of a multirun job: ``{dim_name: value}`` from its task overrides.
 
     Parameters

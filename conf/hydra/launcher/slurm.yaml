@@ -1,0 +1,17 @@
+# Slurm through submitit (pip install -e ".[slurm]"): `hydra/launcher=slurm`, one array task
+# per job. Adjust partition/account/time to your cluster, here or on the command line
+# (hydra.launcher.partition=compute). The experiments folder must be on a shared file system.
+defaults:
+  - submitit_slurm
+
+timeout_min: 60
+cpus_per_task: 2
+mem_gb: 8
+nodes: 1
+tasks_per_node: 1
+array_parallelism: 64
+partition: null
+account: null
+setup:
+  - export OMP_NUM_THREADS=2
+submitit_folder: ${hydra.sweep.dir}/.submitit/%j
