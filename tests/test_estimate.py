@@ -159,3 +159,39 @@ def test_reduced_coordinates_at_rank_6_run_and_stay_in_the_subspace():
     ds = estimate("S5", EstimationConfig(coordinates="reduced"))
     assert np.all(np.isfinite(ds["rmse"].values[:, 1:]))
     assert '"coordinates": "reduced"' in ds.attrs["settings"]
+
+
+def test_fixed_model_never_refreshes_and_fails_under_stochastic_conditions(s5):
+    cfg = EstimationConfig(
+        window=WindowConfig(length=600, refresh="never"), history_s=20.0, keep_series=False
+    )
+    ds = estimate("S5", cfg)
+    assert (ds["refresh_count"].sel(sample="S5").sel(estimator=["kf", "astkf"]) == 0).all()
+    # the paper's claim C7: one (A, B) cannot follow turbulent wind and irregular waves
+    fixed = float(ds["rmse_overall"].sel(sample="S5", estimator="dmd_prior", group="all"))
+    windowed = float(s5["rmse_overall"].sel(sample="S5", estimator="dmd_prior", group="all"))
+    assert fixed > 2 * windowed
+
+
+def test_plain_dmd_withholds_the_inputs():
+    from workbench.estimate import _prepare, _Provider
+
+    cfg = EstimationConfig(window=WindowConfig(control=False), keep_series=False, physics=False)
+    prep = _prepare("S5", None, SensorModel(), 20.0, cfg=cfg)
+    prov = _Provider([prep], np.zeros(4, int), cfg, 100, np.eye(16))
+    a, b = prov(100, np.ones(4, bool), np.zeros((4, 1, 16)))
+    assert np.all(b == 0) and np.abs(a).max() > 0
+    ds = estimate("S5", cfg)
+    assert float(ds["ratio_to_measure"].sel(sample="S5", estimator="astkf")) < 0.6
+
+
+def test_delay_embedding_estimates_the_current_block():
+    base = EstimationConfig(keep_series=False, physics=False)
+    emb = EstimationConfig(window=WindowConfig(rank=8, delays=2), keep_series=False, physics=False)
+    a, b = estimate("S5", base), estimate("S5", emb)
+    assert b.sizes["variable"] == 16
+    r = float(b["ratio_to_measure"].sel(sample="S5", estimator="astkf"))
+    assert 0 < r < 0.6 and np.isfinite(b["forecast_error"]).all()
+    with pytest.raises(ConfigError, match="delay embedding"):
+        EstimationConfig(window=WindowConfig(method="iv", rank=16, length=2000, delays=2))
+    assert a.attrs["settings"] != b.attrs["settings"]

@@ -151,6 +151,7 @@ def estimation_config_from_cfg(cfg: DictConfig, samples: list[str] | None = None
         stabilize=_num(cfg, "model.stabilize", float, optional=True),
         input_lags=tuple(int(v) for v in (lags if lags is not None else [0])),
         control=bool(m.get("control", True)),
+        delays=_num(cfg, "model.delays", int, optional=True) or 1,
     )
     floats = (
         "rho",

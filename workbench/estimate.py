@@ -130,6 +130,11 @@ class EstimationConfig:
     coordinates: str = "full"
 
     def __post_init__(self) -> None:
+        if self.window.delays > 1 and not self.window.fast:
+            raise ConfigError(
+                "a delay embedding (delays > 1) needs the ls or proctor W-DMD, got "
+                f"method={self.window.method!r} with kinematic={self.window.kinematic}."
+            )
         if self.coordinates not in ("full", "reduced"):
             raise ConfigError(f"coordinates must be 'full' or 'reduced', got {self.coordinates!r}.")
         if self.protocol not in PROTOCOLS:
@@ -265,6 +270,19 @@ def _physics_memo(sample, source, sensors, prep, cfg, full) -> np.ndarray | None
     return _PHYSICS_MEMO[key]
 
 
+def _embed(z: np.ndarray, d: int) -> np.ndarray:
+    """Delay embedding of a (T, n) series: rows [z_k, z_(k-1), ..., z_(k-d+1)] (first row padded).
+
+    The padded rows (k < d - 1) are never used: windows and filters start at L + d - 1.
+    """
+    if d == 1:
+        return z
+    blocks = [z]
+    for j in range(1, d):
+        blocks.append(np.vstack([np.repeat(z[:1], j, axis=0), z[:-j]]))
+    return np.hstack(blocks)
+
+
 def _fill_gaps(y: np.ndarray) -> np.ndarray:
     """Linear interpolation of NaN runs per channel (identification data only)."""
     out = y.copy()
@@ -302,6 +320,7 @@ class _Provider:
             self.u = np.zeros_like(self.u)
         self.online = cfg.protocol == "estimate"
         ids = [p.xs if cfg.protocol == "truth" else _fill_gaps(p.ys) for p in preps]
+        ids = [_embed(z, self.wc.delays) for z in ids]  # Hankel W-DMD: embedded channels
         self.id_data = np.stack(ids)  # (S, T, n) identification data (estimate: history only)
         n, m, r = self.id_data.shape[2], self.u.shape[2], self.wc.rank
         bsz = run_sample.size
@@ -430,6 +449,7 @@ class _Provider:
             refresh = want.copy()
         if k == self.start:
             refresh[:] = True
+        self.refreshed_now = refresh.copy()  # read by the filter engine (refresh counts)
         if self.online:
             if k - 1 >= self.start:
                 prev = post[:, k - 1]
@@ -653,25 +673,28 @@ def estimate(
     run_sample = np.repeat(np.arange(n_s), n_f)
     run_filter = np.tile(np.arange(n_f), n_s)
     big_l = cfg.window.length
-    start = big_l  # first prior: the window ending at L-1 exists
+    n_d = cfg.window.delays
+    start = big_l + n_d - 1  # first prior: a full window (of fully embedded rows) exists
     seg_start = int(np.argmax(preps[0].seg))
     if progress is not None:
         progress(
             f"identifying W-DMD models ({cfg.protocol} protocol, rank {cfg.window.rank}, "
             f"L = {big_l})"
         )
-    prov = _Provider(preps, run_sample, cfg, start, h)
-    # initial conditions per run
-    x0 = np.zeros((run_sample.size, n))
-    p0 = np.zeros((run_sample.size, n, n))
-    q0 = np.zeros((run_sample.size, n, n))
+    h_state = np.hstack([h, np.zeros((q, n * (n_d - 1)))])  # measures the current block
+    prov = _Provider(preps, run_sample, cfg, start, h_state)
+    # initial conditions per run (n_x = 16 d states with a delay embedding)
+    n_x = n * n_d
+    x0 = np.zeros((run_sample.size, n_x))
+    p0 = np.zeros((run_sample.size, n_x, n_x))
+    q0 = np.zeros((run_sample.size, n_x, n_x))
     r0 = np.zeros((run_sample.size, q, q))
     for i, s in enumerate(run_sample):
         p = preps[s]
-        x0[i] = np.nan_to_num(p.ys[start - 1])
+        x0[i] = np.nan_to_num(_embed(p.ys, n_d)[start - 1])
         pd = np.ones(n)
         pd[measured] = p.r_diag
-        p0[i] = np.diag(pd)
+        p0[i] = np.diag(np.tile(pd, n_d))
         r0[i] = np.diag(p.r_diag)
         if prov.online:
             a_first, b_first = prov.m["A"][i], prov.m["B"][i]
@@ -682,11 +705,12 @@ def estimate(
             # residuals of noisy windows: e = w + v_{k+1} - A v_k, cov = Q + R + A R A^T
             rn = np.zeros(n)
             rn[measured] = p.r_diag
+            rn = np.tile(rn, n_d)
             q0[i] -= np.diag(rn) + (a_first * rn) @ a_first.T
             lam, vec = np.linalg.eigh(0.5 * (q0[i] + q0[i].T))
             q0[i] = (vec * np.maximum(lam, 1e-4 * p.r_diag.mean())) @ vec.T
     q0, _ = project_psd(q0, 1e-6)
-    h_run = h
+    h_run = h_state
     if cfg.coordinates == "reduced":  # z = U^T x in the first model's basis
         uh0 = prov.basis()
         uht = uh0.transpose(0, 2, 1)
@@ -719,6 +743,8 @@ def estimate(
     post_full, prior_full = res.x_post, res.x_prior
     if cfg.coordinates == "reduced":
         post_full, prior_full = prov.full_state(res.x_post), prov.full_state(res.x_prior)
+    post_emb = post_full  # embedded posteriors (forecast starts)
+    post_full, prior_full = post_full[..., :n], prior_full[..., :n]  # the current block
     # --- assemble estimates over the segment
     seg = preps[0].seg
     steps = np.nonzero(seg)[0]
@@ -749,6 +775,7 @@ def estimate(
         )
         if cfg.coordinates == "reduced":
             xs_s = prov.full_state(xs_s, runs=res.cov_runs)
+        xs_s = xs_s[..., :n]
         for j, i in enumerate(res.cov_runs):
             est[run_sample[i], methods.index("rts")] = xs_s[j, seg]
     if has_phys:
@@ -783,7 +810,13 @@ def estimate(
         else:
             continue  # reduced coordinates with online identification: not computed (NaN)
         fskill[s] = forecast_skill(
-            mods, post_full[i, starts], preps[s].us, preps[s].xs, starts, horizons
+            mods,
+            post_emb[i, starts],
+            prov.u[s],
+            _embed(preps[s].xs, n_d),
+            starts,
+            horizons,
+            channels=n,
         )
     # filter diagnostics per (sample, method)
     diag_names = (

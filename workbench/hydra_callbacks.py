@@ -62,7 +62,19 @@ class CollectResults(Callback):
 
 
 def jobs_table(provs: list[dict], title: str = "") -> object:
-    """A rich table of jobs: swept settings, status, overall RMSE and wall time."""
+    """A rich table of jobs: swept settings, status, overall RMSE and wall time.
+
+    Parameters
+    ----------
+    provs : list of dict
+        The jobs' ``run.json`` records.
+    title : str
+        Table title.
+
+    Returns
+    -------
+    rich.table.Table
+    """
     from rich.table import Table
 
     keys: list[str] = []

@@ -95,6 +95,7 @@ def forecast_skill(
     truth: np.ndarray,
     starts: np.ndarray,
     horizons: np.ndarray,
+    channels: int | None = None,
 ) -> np.ndarray:
     """Relative forecast error ||X^ - X||_F / ||X||_F (percent) of free-run forecasts.
 
@@ -113,6 +114,9 @@ def forecast_skill(
         (S,) start steps; each forecast covers start + 1 .. start + max(horizons).
     horizons : numpy.ndarray
         Horizons in steps.
+    channels : int, optional
+        Score only the first ``channels`` states (a delay-embedded model scores its current
+        block, not the delayed copies; default: all).
 
     Returns
     -------
@@ -125,6 +129,8 @@ def forecast_skill(
         for i, (mdl, k) in enumerate(zip(models, starts, strict=True)):
             xs = predict(mdl, x_start[i], inputs[k : k + hmax].T)[:, 1:].T  # (hmax, n)
             ref = truth[k + 1 : k + 1 + hmax]
+            if channels is not None:
+                xs, ref = xs[:, :channels], ref[:, :channels]
             for j, h in enumerate(horizons):
                 d = xs[:h] - ref[:h]
                 out[i, j] = 100.0 * np.sqrt(np.sum(d * d)) / np.linalg.norm(ref[:h])

@@ -238,7 +238,42 @@ def provenance(
     output_dir: str = "",
     served_from: str = "",
 ) -> dict[str, object]:
-    """The provenance record of one job (``run.json`` and the netCDF ``provenance_*`` attrs)."""
+    """The provenance record of one job (``run.json`` and the netCDF ``provenance_*`` attrs).
+
+    Parameters
+    ----------
+    config_yaml : str
+        Resolved configuration (YAML).
+    overrides : list of str
+        Command-line and sweep overrides.
+    swept : dict
+        Swept parameters (dimension name to value).
+    job_hash : str
+        :func:`config_hash` of the job.
+    started, ended : str
+        UTC times (ISO 8601).
+    status : {"ok", "failed"}
+        Outcome.
+    wall_s : float
+        Wall time, s.
+    settings : dict, optional
+        :func:`key_settings`.
+    summary : dict, optional
+        :func:`summarize` of the result.
+    error, error_kind : str
+        Message and kind ("user": bad input, "bug": anything else) of a failure.
+    seeds : dict, optional
+        Random seeds used.
+    output_dir : str
+        The job directory.
+    served_from : str
+        Job directory a store hit was computed in ("" when computed here).
+
+    Returns
+    -------
+    dict
+        Also host, pid, platform, package versions and the git state.
+    """
     return {
         "status": status,
         "error": error,
@@ -264,7 +299,15 @@ def provenance(
 
 
 def write_json_atomic(obj: dict, path: Path) -> None:
-    """Write JSON through a temporary file and an atomic rename."""
+    """Write JSON through a temporary file and an atomic rename.
+
+    Parameters
+    ----------
+    obj : dict
+        JSON-serialisable (other values are written as strings).
+    path : Path
+        Destination; its folder is created if needed.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -332,6 +375,17 @@ def add_swept_dims(ds: xr.Dataset, swept: dict[str, object]) -> xr.Dataset:
 
     Sample selections (``case``, ``case.samples``) get no dimension: jobs over different
     samples are combined along ``sample``.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A job result.
+    swept : dict
+        Dimension name to value (:func:`swept_from_overrides`).
+
+    Returns
+    -------
+    xarray.Dataset
     """
     for name, value in swept.items():
         if name in SAMPLE_SELECTORS or name in ds.dims or name in ds.variables:
@@ -549,7 +603,24 @@ def _seeds(ds: xr.Dataset) -> dict:
 
 
 def load_run(job_dir: Path, with_data: bool = True) -> tuple[dict, xr.Dataset | None]:
-    """The provenance (``run.json``) and result dataset (if any) of a job directory."""
+    """The provenance (``run.json``) and result dataset (if any) of a job directory.
+
+    Parameters
+    ----------
+    job_dir : Path
+        A job directory.
+    with_data : bool
+        Also load ``result.nc`` (else the dataset is None).
+
+    Returns
+    -------
+    tuple of (dict, xarray.Dataset or None)
+
+    Raises
+    ------
+    DataError
+        No or unreadable ``run.json``, or an unreadable ``result.nc``.
+    """
     rj = Path(job_dir) / RUN_JSON
     if not rj.exists():
         raise DataError(f"{str(job_dir)!r} holds no run.json; expected a job directory.")

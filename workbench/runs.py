@@ -76,6 +76,17 @@ def _runs(root: Path) -> list[tuple[str, dict]]:
 def resolve(name: str, root: Path) -> Path:
     """The job directory a run name refers to (path, unique part of a path, or hash prefix).
 
+    Parameters
+    ----------
+    name : str
+        Short id (``2bcf46/2``), path, unique part of a path, or job-hash prefix.
+    root : Path
+        The experiments folder.
+
+    Returns
+    -------
+    Path
+
     Raises
     ------
     DataError

@@ -14,4 +14,5 @@ kinematic: false  # impose position = integral of rate (workbench.models.robust)
 stabilize: null   # pull eigenvalues outside this radius back onto it
 input_lags: [0]   # input delays (steps) used as regressors
 control: true     # false: plain DMD (no input regressors, B = 0)
+delays: 1         # delay embedding depth (conf/model/hankel.yaml)
 min_history_s: 0  # extra record before the segment the method needs (beyond case.history_s)

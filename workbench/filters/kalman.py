@@ -216,7 +216,9 @@ def run_filters(
         new model at this step (the provider decides what "new" means for its policy). In
         reduced coordinates it returns ``(A~, B~, H_k, T_k)``: the observation matrix H U^_k
         (B, q, r) and the basis change T_k = U^_k^T U^_(k-1) (B, r, r) applied to the state,
-        its covariance and Q before the prior (None when no basis changed).
+        its covariance and Q before the prior (None when no basis changed). A provider with
+        an attribute ``refreshed_now`` ((B,) bool, set at each call) reports which runs took a
+        new model at the step (``refreshed``); without it the request ``refresh`` is recorded.
     x0, p0, q0, r0 : numpy.ndarray
         (B, n), (B, n, n), (B, n, n), (B, q, q) initial posterior at ``start - 1``, its
         covariance, process and measurement noise covariances.
@@ -333,7 +335,8 @@ def run_filters(
                 p = t_k @ p @ t_k.transpose(0, 2, 1)
                 qm = t_k @ qm @ t_k.transpose(0, 2, 1)
                 a_eff = a @ t_k
-        refreshed[:, k] = want
+        # the provider may say which runs actually took a new model (refresh policies)
+        refreshed[:, k] = getattr(models, "refreshed_now", want)
         if b_used is None and ns:
             b_used = np.zeros((ns, t_len, n, bmat.shape[2]))
         # 1 prior

@@ -87,6 +87,10 @@ class WindowConfig:
         Impose the position-row kinematics (:mod:`workbench.models.robust`).
     stabilize : float, optional
         Pull eigenvalues of each A outside this radius back onto it.
+    delays : int
+        Delay embedding depth d (Hankel W-DMD, method.md §3): the model state is
+        [x_k; x_(k-1); ...; x_(k-d+1)] (16 d channels) and the filter estimates that embedded
+        state (its first 16 components are reported). 1: no embedding (the paper's).
     control : bool
         Identify with the inputs (DMD with control, default); False gives plain DMD,
         x_(k+1) = A x_k: the inputs are withheld from the regression and B is zero.
@@ -120,6 +124,7 @@ class WindowConfig:
     stabilize: float | None = None
     input_lags: tuple[int, ...] = (0,)
     control: bool = True
+    delays: int = 1
 
     @property
     def fast(self) -> bool:
@@ -140,6 +145,8 @@ class WindowConfig:
             raise ConfigError(
                 f"input_lags must start with 0 and be non-negative, got {self.input_lags!r}."
             )
+        if not isinstance(self.delays, int | np.integer) or self.delays < 1:
+            raise ConfigError(f"delays must be an integer >= 1, got {self.delays!r}.")
         if self.iv_lags < 1:
             raise ConfigError(f"iv_lags must be >= 1, got {self.iv_lags!r}.")
         if self.refresh not in REFRESH:
