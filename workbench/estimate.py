@@ -999,6 +999,14 @@ def estimate(
                 preps[0].ds.attrs.get("generator_version", preps[0].ds.attrs.get("generator", ""))
             ),
             "noise_seeds": json.dumps({p.sample: int(p.ds.attrs["noise_seed"]) for p in preps}),
+            "record_seeds": json.dumps(
+                {
+                    p.sample: {
+                        k: int(p.ds.attrs[k]) for k in ("wave_seed", "wind_seed") if k in p.ds.attrs
+                    }
+                    for p in preps
+                }
+            ),
             "workbench_version": __version__,
             "dt": DT,
             "start_step": start,

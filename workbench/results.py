@@ -596,10 +596,14 @@ def _strip_swept(ds: xr.Dataset) -> xr.Dataset:
 
 
 def _seeds(ds: xr.Dataset) -> dict:
-    try:
-        return {"noise": json.loads(ds.attrs.get("noise_seeds", "{}"))}
-    except ValueError:
-        return {}
+    """Sensor-noise seeds and the wave/wind seeds of the records, per sample."""
+    out = {}
+    for key, attr in (("noise", "noise_seeds"), ("record", "record_seeds")):
+        try:
+            out[key] = json.loads(ds.attrs.get(attr, "{}"))
+        except ValueError:
+            out[key] = {}
+    return out
 
 
 def load_run(job_dir: Path, with_data: bool = True) -> tuple[dict, xr.Dataset | None]:
@@ -641,7 +645,14 @@ def load_run(job_dir: Path, with_data: bool = True) -> tuple[dict, xr.Dataset | 
 def job_dirs(root: Path) -> list[Path]:
     """Every job directory (holding ``run.json``) below ``root``, sorted; the store excluded."""
     root = Path(root)
-    return sorted(p.parent for p in root.rglob(RUN_JSON) if ".store" not in p.parts)
+    dirs = [p.parent for p in root.rglob(RUN_JSON) if ".store" not in p.parts]
+    return sorted(dirs, key=_job_order)
+
+
+def _job_order(d: Path) -> tuple:
+    """Sort key: parent folders, then the Hydra job number that starts a job folder's name."""
+    head = d.name.split("_", 1)[0]
+    return (str(d.parent), int(head) if head.isdigit() else -1, d.name)
 
 
 _META_STR = {
@@ -733,7 +744,10 @@ def combine(sweep_dir: Path) -> xr.Dataset:
             else xr.concat(members, dim="sample", combine_attrs="drop_conflicts", join="outer")
         )
         if "sample" in g.dims:
-            g = g.isel(sample=_unique_index(g["sample"].values)).reindex(sample=union)
+            g = g.isel(sample=_unique_index(g["sample"].values))
+            if list(g["sample"].values) != union:  # missing samples become NaN (not 0)
+                ints = [v for v, da in g.data_vars.items() if da.dtype.kind in "iub"]
+                g = g.assign({v: g[v].astype("float32") for v in ints}).reindex(sample=union)
         parts.append(g)
     if not parts:
         combined = xr.Dataset()
