@@ -18,6 +18,8 @@ series: auto      # time series kept: auto (all for <= 4 samples, else S1, S5, S
 sweep_name: adhoc # name of the sweep folder (sweep files set it)
 
 hydra:
+  searchpath:  # tuned configs written by `python -m workbench.tune` (filter=tuned_<study>)
+    - file://${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/studies/conf
   run:
     dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
   sweep:

@@ -19,8 +19,6 @@ layers never see a ``DictConfig``.
 from __future__ import annotations
 
 import logging
-import os
-import secrets
 import sys
 import time
 from pathlib import Path
@@ -28,163 +26,25 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from workbench.errors import ConfigError, WorkbenchError
+from workbench.config import (  # noqa: F401 - re-exported for the entry points and tests
+    OUTPUT_KEYS,
+    SHOWCASE,
+    conf_dir,
+    estimation_config_from_cfg,
+    num,
+    run_hydra_app,
+    samples_from_cfg,
+    science_of,
+    sensors_from_cfg,
+    series_from_cfg,
+    source_from_cfg,
+)
+from workbench.errors import WorkbenchError
 
 log = logging.getLogger("workbench")
-#: Top-level keys that do not change a job's result (excluded from its hash).
-OUTPUT_KEYS = ("save", "resume", "sweep_name", "hydra")
-#: Series kept by ``series: auto`` in jobs of more than four samples (Table 4's S6, the
-#: time-series figures' S1 and S5).
-SHOWCASE = ("S1", "S5", "S6")
 
-
-def _conf_dir() -> str:
-    """Absolute path of the packaged ``conf/`` (wheel) or the repository's ``conf/`` (editable)."""
-    here = Path(__file__).resolve().parent
-    for cand in (here / "conf", here.parent / "conf"):
-        if (cand / "config.yaml").exists():
-            return str(cand)
-    raise RuntimeError("workbench configuration folder 'conf' not found next to the package")
-
-
-def _num(cfg: DictConfig, path: str, kind: type, *, optional: bool = False):
-    """The setting at ``path`` as ``kind`` (int, float or bool), or one clear ConfigError."""
-    node: object = cfg
-    for part in path.split("."):
-        node = node.get(part) if isinstance(node, DictConfig) else None
-    if node is None and optional:
-        return None
-    try:
-        if kind is bool:
-            if isinstance(node, bool):
-                return node
-            raise TypeError
-        if kind is int:
-            if isinstance(node, bool) or (isinstance(node, float) and not node.is_integer()):
-                raise TypeError
-            return int(node)  # type: ignore[arg-type]
-        if isinstance(node, bool):
-            raise TypeError
-        return float(node)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        what = {int: "an integer", float: "a number", bool: "true or false"}[kind]
-        raise ConfigError(f"{path} must be {what}, got {node!r}.") from None
-
-
-def source_from_cfg(cfg: DictConfig):
-    """Build the data source of a ``data`` config group entry."""
-    from workbench.data import BuiltinSource, OpenFASTSource
-
-    kind = cfg.get("source")
-    if kind == "builtin":
-        return BuiltinSource(current=cfg.get("current"), use_cache=bool(cfg.get("use_cache", True)))
-    if kind == "openfast":
-        if cfg.get("dir") in (None, "???") or OmegaConf.is_missing(cfg, "dir"):
-            raise ConfigError("data=openfast needs data.dir=<folder with DLC1.outb, ...>.")
-        cm = cfg.get("channel_map")
-        cmap = OmegaConf.to_container(cm, resolve=True) if isinstance(cm, DictConfig) else cm
-        return OpenFASTSource(
-            cfg.dir, pattern=cfg.get("pattern", "{dlc}.outb"), channel_map=cmap or None
-        )
-    raise ConfigError(f"unknown data source {kind!r}; expected 'builtin' or 'openfast'.")
-
-
-def sensors_from_cfg(cfg: DictConfig):
-    """Build the sensor model of a ``sensors`` config group entry."""
-    from workbench.data import SensorModel
-
-    d = OmegaConf.to_container(cfg, resolve=True)
-    try:
-        return SensorModel(**d)  # type: ignore[arg-type]
-    except TypeError as exc:
-        raise ConfigError(f"bad sensors settings: {exc}.") from None
-
-
-def samples_from_cfg(cfg: DictConfig) -> list[str]:
-    """The sample ids of the ``case`` group (``samples``: an id, a DLC, ``all`` or a list)."""
-    from workbench.data.cases import select_samples
-
-    sel = cfg.case.get("samples")
-    if isinstance(sel, DictConfig) or sel is None:
-        raise ConfigError("case.samples must be a sample id, a DLC name, 'all' or a list of them.")
-    items = OmegaConf.to_container(sel) if not isinstance(sel, str | int) else sel
-    return [s.sample for s in select_samples(items)]
-
-
-def series_from_cfg(cfg: DictConfig, samples: list[str]) -> bool | tuple[str, ...]:
-    """Which samples keep their time series (``series``: auto, all, none or a list)."""
-    sel = cfg.get("series", "auto")
-    if sel in ("all", True):
-        return True
-    if sel in ("none", False, None):
-        return False
-    if sel == "auto":
-        return True if len(samples) <= 4 else tuple(s for s in SHOWCASE if s in samples)
-    if isinstance(sel, str):
-        sel = [sel]
-    from workbench.data.cases import select_samples
-
-    return tuple(s.sample for s in select_samples(list(sel)))
-
-
-def estimation_config_from_cfg(cfg: DictConfig, samples: list[str] | None = None):
-    """The :class:`~workbench.estimate.EstimationConfig` of the model/filter/protocol groups."""
-    from workbench.estimate import EstimationConfig
-    from workbench.filters.kalman import preset
-    from workbench.models.windowed import WindowConfig
-
-    m, f = cfg.model, cfg.filter
-    lags = m.get("input_lags", [0])
-    window = WindowConfig(
-        length=_num(cfg, "model.window", int),
-        step=_num(cfg, "model.step", int),
-        rank=_num(cfg, "model.rank", int),
-        method=str(m.method),
-        ridge=_num(cfg, "model.ridge", float),
-        p=_num(cfg, "model.p", int, optional=True),
-        refresh=str(m.refresh),
-        every_n=_num(cfg, "model.every_n", int),
-        source=str(cfg.protocol.identify_on),
-        iv_lags=int(m.get("iv_lags", 2)),
-        tlsq_rank=_num(cfg, "model.tlsq_rank", int, optional=True),
-        kinematic=bool(m.get("kinematic", False)),
-        stabilize=_num(cfg, "model.stabilize", float, optional=True),
-        input_lags=tuple(int(v) for v in (lags if lags is not None else [0])),
-        control=bool(m.get("control", True)),
-        delays=_num(cfg, "model.delays", int, optional=True) or 1,
-    )
-    floats = (
-        "rho",
-        "beta",
-        "lambda_max",
-        "alpha",
-        "eps",
-        "threshold_k",
-        "horizon_s",
-        "average_s",
-        "calibration_s",
-    )
-    shared = {k: _num(cfg, f"filter.{k}", float) for k in floats}
-    shared.update({k: f[k] for k in ("weight", "q_form")})
-    shared.update({k: _num(cfg, f"filter.{k}", bool) for k in ("adapt_r", "psd_estimators")})
-    variants = tuple(preset(str(name), **shared) for name in f.variants)
-    return EstimationConfig(
-        window=window,
-        filters=variants,
-        primary=str(f.primary),
-        protocol=str(cfg.protocol.identify_on),
-        smoother=bool(f.smoother),
-        history_s=max(_num(cfg, "case.history_s", float), float(m.get("min_history_s", 0.0))),
-        segment_s=_num(cfg, "case.segment_s", float),
-        coordinates=str(f.get("coordinates", "full")),
-        keep_series=series_from_cfg(cfg, samples) if samples is not None else True,
-    )
-
-
-def science_of(cfg: DictConfig) -> dict:
-    """The resolved config without the output-only keys (what a job's hash covers)."""
-    d = OmegaConf.to_container(cfg, resolve=True)
-    return {k: v for k, v in d.items() if k not in OUTPUT_KEYS}  # type: ignore[union-attr]
+_conf_dir = conf_dir
+_num = num
 
 
 def _summary_line(outcome, swept: dict, wall: float) -> str:
@@ -305,42 +165,6 @@ def _hydra_main(cfg: DictConfig) -> int:
         sys.exit(2)
 
 
-def _one_sentence(exc: BaseException) -> str:
-    """One sentence for a Hydra/OmegaConf composition or override error."""
-    from hydra.errors import MissingConfigException
-
-    if isinstance(exc, MissingConfigException) and exc.missing_cfg_file:
-        group, _, name = str(exc.missing_cfg_file).rpartition("/")
-        opts = list(exc.options or [])
-        if group:
-            from workbench.errors import close_matches
-
-            return (
-                f"unknown {group} option {name!r}{close_matches(name, opts)}; "
-                f"expected one of {', '.join(opts)}."
-                if opts
-                else f"unknown config group {group!r} (in {exc.missing_cfg_file!r})."
-            )
-    from hydra.errors import ConfigCompositionException, OverrideParseException
-
-    first = " ".join(str(exc).split("\n")[0].split())
-    if isinstance(exc, OverrideParseException):
-        return f"cannot parse the override {exc.override!r}: {first.rstrip('.')}."
-    if isinstance(exc, ConfigCompositionException) and first.startswith("Could not override '"):
-        key = first.split("'")[1]
-        cause = str(exc.__cause__ or "")
-        if "not in struct" in cause:
-            return (
-                f"unknown setting {key!r} (`python -m workbench --cfg job` lists the "
-                f"settings; +{key}=... adds a new key)."
-            )
-    text = first
-    cause = exc.__cause__
-    if cause is not None and str(cause).strip():
-        text = f"{text.rstrip('.')}: {str(cause).splitlines()[0].strip()}"
-    return text if text.endswith(".") else text + "."
-
-
 def main() -> int:
     """Console-script entry point (``workbench``), same as ``python -m workbench``.
 
@@ -349,25 +173,9 @@ def main() -> int:
     (``WORKBENCH_DEBUG=1`` shows the traceback). After a multirun the exit code reflects the
     failed jobs (2: bad input, 1: other failures).
     """
-    from hydra.errors import HydraException
-    from omegaconf.errors import OmegaConfBaseException
-
     from workbench import hydra_callbacks
 
-    os.environ["WORKBENCH_LAUNCH_ID"] = secrets.token_hex(3)  # per launch; workers inherit it
-    debug = bool(os.environ.get("WORKBENCH_DEBUG"))
-    os.environ["HYDRA_FULL_ERROR"] = "1"  # let composition errors reach us (below)
-    try:
-        _hydra_main()
-    except (HydraException, OmegaConfBaseException) as exc:
-        if debug:
-            raise
-        print(f"error: {_one_sentence(exc)}", file=sys.stderr)
-        return 2
-    failed = hydra_callbacks.LAST_SWEEP.get("failed_kinds")
-    if failed:
-        return 2 if set(failed) == {"user"} else 1
-    return 0
+    return run_hydra_app(_hydra_main, lambda: hydra_callbacks.LAST_SWEEP.get("failed_kinds"))
 
 
 if __name__ == "__main__":

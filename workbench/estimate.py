@@ -104,6 +104,13 @@ class EstimationConfig:
     physics_bias_std : float
         Per-step random-walk standard deviation (normalized units) of output-bias states that
         absorb slow offsets between the linearisation and the record (0: none).
+    q0_scale, r0_scale : float
+        Multipliers of the initial process-noise covariance Q0 (the first model's residual
+        covariance) and of the filter's R (the known sensor noise); 1 = the defaults. Tuning
+        knobs (``python -m workbench.tune``): R != 1 deliberately mis-states the noise.
+    diagnostics : bool
+        Compute the heave frequency check and the forecast skill (False in tuning trials,
+        where only the RMSE counts; the variables are then NaN).
     coordinates : {"full", "reduced"}
         Filter in full coordinates (A = U^ A~ U^T, 16 x 16; default) or in the reduced
         coordinates z = U^T x with H_z = H U^, carried over at each refresh with
@@ -128,6 +135,9 @@ class EstimationConfig:
     physics_warmup_s: float = 300.0
     physics_bias_std: float = 0.005
     coordinates: str = "full"
+    q0_scale: float = 1.0
+    r0_scale: float = 1.0
+    diagnostics: bool = True
 
     def __post_init__(self) -> None:
         if self.window.delays > 1 and not self.window.fast:
@@ -135,6 +145,10 @@ class EstimationConfig:
                 "a delay embedding (delays > 1) needs the ls or proctor W-DMD, got "
                 f"method={self.window.method!r} with kinematic={self.window.kinematic}."
             )
+        for name in ("q0_scale", "r0_scale"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and not isinstance(v, bool) and v > 0):
+                raise ConfigError(f"{name} must be a positive number, got {v!r}.")
         if self.coordinates not in ("full", "reduced"):
             raise ConfigError(f"coordinates must be 'full' or 'reduced', got {self.coordinates!r}.")
         if self.protocol not in PROTOCOLS:
@@ -695,7 +709,7 @@ def estimate(
         pd = np.ones(n)
         pd[measured] = p.r_diag
         p0[i] = np.diag(np.tile(pd, n_d))
-        r0[i] = np.diag(p.r_diag)
+        r0[i] = cfg.r0_scale * np.diag(p.r_diag)
         if prov.online:
             a_first, b_first = prov.m["A"][i], prov.m["B"][i]
         else:
@@ -710,6 +724,7 @@ def estimate(
             lam, vec = np.linalg.eigh(0.5 * (q0[i] + q0[i].T))
             q0[i] = (vec * np.maximum(lam, 1e-4 * p.r_diag.mean())) @ vec.T
     q0, _ = project_psd(q0, 1e-6)
+    q0 = cfg.q0_scale * q0
     h_run = h_state
     if cfg.coordinates == "reduced":  # z = U^T x in the first model's basis
         uh0 = prov.basis()
@@ -799,7 +814,7 @@ def estimate(
     starts = np.arange(seg_start, t_len - horizons.max() - 1, stride)
     fskill = np.full((n_s, horizons.size), np.nan)
     prim_rows = {int(r): j for j, r in enumerate(res.model_runs)}
-    for i in np.nonzero(prim)[0]:
+    for i in np.nonzero(prim)[0] if cfg.diagnostics else []:
         s = run_sample[i]
         if cfg.coordinates == "full":
             j = prim_rows[int(i)]
@@ -840,15 +855,17 @@ def estimate(
         diags["psd_r_count"][s, m] = res.counters["psd_r"][i]
         diags["lambda_capped_count"][s, m] = res.counters["lambda_capped"][i]
     heave = STATES.index("PtfmHeave")
-    freq = np.array(
-        [
+    freq = np.full((n_s, 3), np.nan)
+    if cfg.diagnostics:
+        freq = np.array(
             [
-                getattr(frequency_check(p.xs[seg].T, DT, heave), k)
-                for k in ("omega_dmd", "omega_fft", "omega_welch")
+                [
+                    getattr(frequency_check(p.xs[seg].T, DT, heave), k)
+                    for k in ("omega_dmd", "omega_fft", "omega_welch")
+                ]
+                for p in preps
             ]
-            for p in preps
-        ]
-    )
+        )
     # --- dataset
     var_units = [units(v) for v in STATES]
     coords = {

@@ -19,3 +19,5 @@ average_s: 2.0
 calibration_s: 10.0
 smoother: true      # add the RTS smoother of the kf variant (offline reference)
 coordinates: full   # full (16 x 16, A = U^ A~ U^T) | reduced (z = U^T x, carried over at refreshes)
+q0_scale: 1.0       # multiplier of the initial Q (residual covariance of the first model)
+r0_scale: 1.0       # multiplier of R (the known sensor noise; != 1 mis-states it)

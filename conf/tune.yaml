@@ -1,0 +1,31 @@
+# `python -m workbench.tune`: an Optuna study of the filter settings (workbench/tune.py).
+# The experiment groups are the ones of config.yaml (the trial settings start from them);
+# `study` holds the search space, sampler, pruner, objective, trials, storage and the
+# train/test split. Several workers on one study:
+#   python -m workbench.tune -m worker=range(2) study.storage=journal hydra/launcher=joblib
+defaults:
+  - data: builtin
+  - case: default     # only history_s and segment_s are used; the study picks the samples
+  - sensors: default
+  - model: wdmd
+  - filter: astkf
+  - protocol: measurement
+  - study: default
+  - _self_
+
+worker: 0           # worker index (sampler seed = study.seed + worker)
+
+hydra:
+  run:
+    dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/studies/${study.name}/logs/${now:%Y-%m-%d_%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
+  sweep:
+    dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/studies/${study.name}/logs/${now:%Y-%m-%d_%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
+    subdir: worker=${worker}
+  job:
+    chdir: false
+  job_logging:
+    root:
+      level: WARNING
+    loggers:
+      workbench:
+        level: INFO

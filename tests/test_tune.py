@@ -1,0 +1,227 @@
+"""Optuna studies (python -m workbench.tune): resume, export, workers, bad search spaces."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import optuna
+import pytest
+import xarray as xr
+from hydra import compose, initialize_config_dir
+
+from workbench.config import conf_dir
+from workbench.errors import ConfigError
+from workbench.tune import parse_space, suggest
+
+TINY = ["case.segment_s=10", "study.train=[S1,S5]", "study.test=[S2,S6]", "study.chunk=1"]
+
+
+def tune(args, exp, timeout=600):
+    env = dict(os.environ, WORKBENCH_EXPERIMENTS_DIR=str(exp))
+    return subprocess.run(
+        [sys.executable, "-m", "workbench.tune", *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=exp.parent,
+        timeout=timeout,
+    )
+
+
+def composed(overrides=(), name="tune"):
+    with initialize_config_dir(config_dir=conf_dir(), version_base="1.3"):
+        return compose(config_name=name, overrides=list(overrides))
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    exp = tmp_path_factory.mktemp("tune") / "exp"
+    first = tune(["study.name=s", "study.n_trials=5", *TINY], exp)
+    assert first.returncode == 0, first.stderr
+    ds5 = xr.load_dataset(exp / "studies" / "s" / "trials.nc")
+    second = tune(["study.name=s", "study.n_trials=8", *TINY], exp)
+    assert second.returncode == 0, second.stderr
+    return exp, first, second, ds5
+
+
+def test_a_study_runs_and_a_restart_continues_its_trial_count(study):
+    exp, first, second, ds5 = study
+    assert ds5.sizes["trial"] == 5
+    assert "5 of 8 trials finished" in second.stdout + second.stderr
+    ds = xr.load_dataset(exp / "studies" / "s" / "trials.nc")
+    assert ds.sizes["trial"] == 8 and list(ds["trial"].values) == list(range(8))
+    # the restart proposes new settings (its sampler seed differs), not a replay
+    assert len({round(float(a), 12) for a in ds["param_alpha"].values}) == 8
+    assert len(set(ds["sampler_seed"].values)) == 2
+
+
+def test_export_has_the_trials_metrics_and_held_out_numbers(study):
+    exp, first, second, _ = study
+    folder = exp / "studies" / "s"
+    ds = xr.load_dataset(folder / "trials.nc")
+    for v in (
+        "state",
+        "objective_rmse",
+        "overrides",
+        "worker",
+        "sampler_seed",
+        "wall_s",
+        "refreshes",
+        "rmse_train_sample",
+        "intermediate",
+        "heldout_rmse",
+        "heldout_rmse_test_sample",
+        "param_alpha",
+        "param_rho",
+        "param_beta",
+        "param_q0_scale",
+        "param_r0_scale",
+        "param_threshold_k",
+        "param_window",
+        "param_rank",
+        "param_refresh",
+    ):
+        assert v in ds, v
+    assert list(ds["train_sample"].values) == ["S1", "S5"]
+    assert list(ds["test_sample"].values) == ["S2", "S6"]
+    done = ds["state"] == "COMPLETE"
+    np.testing.assert_allclose(
+        ds["objective_rmse"].where(done, drop=True),
+        ds["rmse_train_sample"].where(done, drop=True).mean("train_sample"),
+        rtol=1e-12,
+    )
+    h = ds["heldout_rmse"]
+    assert np.isfinite(h).all() and set(h["setting"].values) == {"default", "tuned"}
+    best = int(np.nanargmin(ds["objective_rmse"].values))
+    assert float(h.sel(setting="tuned", split="train")) == pytest.approx(
+        float(ds["objective_rmse"][best])
+    )
+    for text in ("defaults (paper)", "best trial", "held-out (2 samples)"):
+        assert text in second.stdout, text
+    overrides = (folder / "best_overrides.txt").read_text().split()
+    assert overrides and all("=" in o for o in overrides)
+    assert ds["overrides"].values[best] == " ".join(overrides)
+    for name in ("history", "importances", "parallel", "contour", "intermediate"):
+        png = folder / "plots" / f"{name}.png"
+        assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    tuned = exp / "studies" / "conf"
+    assert (tuned / "filter" / "tuned_s.yaml").exists()
+    env = dict(os.environ, WORKBENCH_EXPERIMENTS_DIR=str(exp))
+    p = subprocess.run(
+        [sys.executable, "-m", "workbench", "filter=tuned_s", "model=tuned_s", "--cfg", "job"],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=exp.parent,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr
+    for o in overrides:
+        key, val = o.split("=")
+        assert f"{key.split('.')[1]}: {val}" in p.stdout or key.endswith("refresh"), o
+
+
+def test_sqlite_storage_is_a_file_and_loads(study):
+    exp = study[0]
+    db = exp / "studies" / "s" / "study.db"
+    assert db.exists()
+    s = optuna.load_study(study_name="s", storage=f"sqlite:///{db}")
+    assert len(s.trials) == 8 and all("overrides" in t.user_attrs for t in s.trials)
+
+
+def test_two_workers_on_one_journal_produce_distinct_trials(tmp_path):
+    exp = tmp_path / "exp"
+    p = tune(
+        [
+            "-m",
+            "worker=0,1",
+            "hydra/launcher=joblib",
+            "study.storage=journal",
+            "study.name=j",
+            "study.n_trials=6",
+            *TINY,
+        ],
+        exp,
+    )
+    assert p.returncode == 0, p.stderr
+    assert (exp / "studies" / "j" / "study.journal").exists()
+    ds = xr.load_dataset(exp / "studies" / "j" / "trials.nc")
+    assert ds.sizes["trial"] >= 6 and set(ds["worker"].values) == {0, 1}
+    keys = {str(o) for o in ds["overrides"].values}
+    assert len(keys) == ds.sizes["trial"]  # no two trials alike
+
+
+def test_two_objectives_export_the_pareto_front(tmp_path):
+    exp = tmp_path / "exp"
+    p = tune(["study=pareto", "study.name=p", "study.n_trials=5", *TINY], exp)
+    assert p.returncode == 0, p.stderr
+    ds = xr.load_dataset(exp / "studies" / "p" / "trials.nc")
+    assert {"objective_rmse", "objective_refreshes", "pareto"} <= set(ds.data_vars)
+    assert ds["pareto"].any()
+    assert (exp / "studies" / "p" / "plots" / "pareto.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "args,msg",
+    [
+        (["study.space.alpha.low=0.5"], "low (0.5) must be below high (0.1)"),
+        (["study.space.alpha.key=filter.alfa"], "key 'filter.alfa' is not a setting"),
+        (["study.space.alpha.type=floaty"], "type must be one of float, int, categorical"),
+        (["study.space.window.log=true", "study.space.window.low=0"], "needs low > 0"),
+        (["+study.space.bad=3"], "must be a mapping with key and type"),
+        (["study.sampler=grid"], "study.sampler must be one of tpe, cmaes, random"),
+        (["study.train=[S1]", "study.test=[S1]"], "share samples"),
+        (["study=nosuch"], "unknown study option 'nosuch'"),
+    ],
+)
+def test_malformed_study_exits_2_with_one_sentence(tmp_path, args, msg):
+    p = tune(["study.name=bad", *args], tmp_path / "exp")
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    lines = [ln for ln in p.stderr.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and msg in lines[0], p.stderr
+    assert not list((tmp_path / "exp").rglob("study.db"))  # no study was created
+
+
+def test_default_space_is_the_issues_with_paper_defaults():
+    cfg = composed()
+    params = {p.name: p for p in parse_space(dict(cfg.study.space), cfg)}
+    assert set(params) >= {
+        "alpha",
+        "rho",
+        "beta",
+        "q0_scale",
+        "r0_scale",
+        "threshold_k",
+        "window",
+        "rank",
+    }
+    assert params["alpha"].low == 0.02 and params["alpha"].high == 0.1
+    assert params["alpha"].default == 0.05 and params["window"].default == 100
+    assert params["rank"].default == 6
+    assert cfg.study.sampler == "tpe" and cfg.study.train == "segments:AB"
+    assert composed(["study=cmaes"]).study.sampler == "cmaes"
+
+
+def test_conditional_parameters_follow_their_condition():
+    cfg = composed()
+    params = parse_space(dict(cfg.study.space), cfg)
+    base = {
+        "alpha": 0.05,
+        "rho": 0.95,
+        "beta": 1.0,
+        "q0_scale": 1.0,
+        "r0_scale": 1.0,
+        "window": 100,
+        "rank": 6,
+    }
+    every = suggest(optuna.trial.FixedTrial({**base, "refresh": "every"}), params, cfg)
+    assert "filter.threshold_k" not in every
+    thr = suggest(
+        optuna.trial.FixedTrial({**base, "refresh": "threshold", "threshold_k": 2.0}), params, cfg
+    )
+    assert thr["filter.threshold_k"] == 2.0 and thr["model.refresh"] == "threshold"
+    with pytest.raises(ConfigError, match="needs a non-empty choices"):
+        parse_space({"r": {"key": "model.rank", "type": "categorical", "choices": []}}, cfg)

@@ -1,0 +1,294 @@
+"""From Hydra configs to the workbench's plain objects (the edge layer).
+
+Shared by the entry points (``python -m workbench``, ``python -m workbench.tune``,
+``python -m workbench.runs``): every setting is converted and validated here, with one clear
+sentence per bad value, so the numerical layers only see dataclasses and plain values.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import sys
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from workbench.errors import ConfigError
+
+#: Top-level keys that do not change a job's result (excluded from its hash).
+OUTPUT_KEYS = ("save", "resume", "sweep_name", "hydra")
+#: Series kept by ``series: auto`` in jobs of more than four samples (Table 4's S6, the
+#: time-series figures' S1 and S5).
+SHOWCASE = ("S1", "S5", "S6")
+
+
+def conf_dir() -> str:
+    """Absolute path of the packaged ``conf/`` (wheel) or the repository's ``conf/`` (editable)."""
+    here = Path(__file__).resolve().parent
+    for cand in (here / "conf", here.parent / "conf"):
+        if (cand / "config.yaml").exists():
+            return str(cand)
+    raise RuntimeError("workbench configuration folder 'conf' not found next to the package")
+
+
+def num(cfg: DictConfig, path: str, kind: type, *, optional: bool = False):
+    """The setting at ``path`` as ``kind`` (int, float or bool), or one clear ConfigError.
+
+    Parameters
+    ----------
+    cfg : DictConfig
+        The composed configuration.
+    path : str
+        Dotted key (``model.rank``).
+    kind : {int, float, bool}
+        Wanted type (an integer-valued float is accepted as int; bools are never numbers).
+    optional : bool
+        Return None for a missing or null setting instead of failing.
+
+    Returns
+    -------
+    int, float, bool or None
+    """
+    node: object = cfg
+    for part in path.split("."):
+        node = node.get(part) if isinstance(node, DictConfig) else None
+    if node is None and optional:
+        return None
+    try:
+        if kind is bool:
+            if isinstance(node, bool):
+                return node
+            raise TypeError
+        if kind is int:
+            if isinstance(node, bool) or (isinstance(node, float) and not node.is_integer()):
+                raise TypeError
+            return int(node)  # type: ignore[arg-type]
+        if isinstance(node, bool):
+            raise TypeError
+        return float(node)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        what = {int: "an integer", float: "a number", bool: "true or false"}[kind]
+        raise ConfigError(f"{path} must be {what}, got {node!r}.") from None
+
+
+def source_from_cfg(cfg: DictConfig):
+    """Build the data source of a ``data`` config group entry."""
+    from workbench.data import BuiltinSource, OpenFASTSource
+
+    kind = cfg.get("source")
+    if kind == "builtin":
+        return BuiltinSource(current=cfg.get("current"), use_cache=bool(cfg.get("use_cache", True)))
+    if kind == "openfast":
+        if cfg.get("dir") in (None, "???") or OmegaConf.is_missing(cfg, "dir"):
+            raise ConfigError("data=openfast needs data.dir=<folder with DLC1.outb, ...>.")
+        cm = cfg.get("channel_map")
+        cmap = OmegaConf.to_container(cm, resolve=True) if isinstance(cm, DictConfig) else cm
+        return OpenFASTSource(
+            cfg.dir, pattern=cfg.get("pattern", "{dlc}.outb"), channel_map=cmap or None
+        )
+    raise ConfigError(f"unknown data source {kind!r}; expected 'builtin' or 'openfast'.")
+
+
+def sensors_from_cfg(cfg: DictConfig):
+    """Build the sensor model of a ``sensors`` config group entry."""
+    from workbench.data import SensorModel
+
+    d = OmegaConf.to_container(cfg, resolve=True)
+    try:
+        return SensorModel(**d)  # type: ignore[arg-type]
+    except TypeError as exc:
+        raise ConfigError(f"bad sensors settings: {exc}.") from None
+
+
+def samples_from_cfg(cfg: DictConfig) -> list[str]:
+    """The sample ids of the ``case`` group (``samples``: an id, a DLC, ``all`` or a list)."""
+    from workbench.data.cases import select_samples
+
+    sel = cfg.case.get("samples")
+    if isinstance(sel, DictConfig) or sel is None:
+        raise ConfigError("case.samples must be a sample id, a DLC name, 'all' or a list of them.")
+    items = OmegaConf.to_container(sel) if not isinstance(sel, str | int) else sel
+    return [s.sample for s in select_samples(items)]
+
+
+def series_from_cfg(cfg: DictConfig, samples: list[str]) -> bool | tuple[str, ...]:
+    """Which samples keep their time series (``series``: auto, all, none or a list).
+
+    Parameters
+    ----------
+    cfg : DictConfig
+        The composed configuration.
+    samples : list of str
+        The job's samples (``auto`` keeps all of up to four, else the showcase ones).
+
+    Returns
+    -------
+    bool or tuple of str
+        ``EstimationConfig.keep_series``.
+    """
+    sel = cfg.get("series", "auto")
+    if sel in ("all", True):
+        return True
+    if sel in ("none", False, None):
+        return False
+    if sel == "auto":
+        return True if len(samples) <= 4 else tuple(s for s in SHOWCASE if s in samples)
+    if isinstance(sel, str):
+        sel = [sel]
+    from workbench.data.cases import select_samples
+
+    return tuple(s.sample for s in select_samples(list(sel)))
+
+
+def estimation_config_from_cfg(cfg: DictConfig, samples: list[str] | None = None):
+    """The :class:`~workbench.estimate.EstimationConfig` of the model/filter/protocol groups.
+
+    Parameters
+    ----------
+    cfg : DictConfig
+        The composed configuration.
+    samples : list of str, optional
+        The job's samples (for the ``series`` policy; default: keep every series).
+
+    Returns
+    -------
+    EstimationConfig
+    """
+    from workbench.estimate import EstimationConfig
+    from workbench.filters.kalman import preset
+    from workbench.models.windowed import WindowConfig
+
+    m, f = cfg.model, cfg.filter
+    lags = m.get("input_lags", [0])
+    window = WindowConfig(
+        length=num(cfg, "model.window", int),
+        step=num(cfg, "model.step", int),
+        rank=num(cfg, "model.rank", int),
+        method=str(m.method),
+        ridge=num(cfg, "model.ridge", float),
+        p=num(cfg, "model.p", int, optional=True),
+        refresh=str(m.refresh),
+        every_n=num(cfg, "model.every_n", int),
+        source=str(cfg.protocol.identify_on),
+        iv_lags=int(m.get("iv_lags", 2)),
+        tlsq_rank=num(cfg, "model.tlsq_rank", int, optional=True),
+        kinematic=bool(m.get("kinematic", False)),
+        stabilize=num(cfg, "model.stabilize", float, optional=True),
+        input_lags=tuple(int(v) for v in (lags if lags is not None else [0])),
+        control=bool(m.get("control", True)),
+        delays=num(cfg, "model.delays", int, optional=True) or 1,
+    )
+    floats = (
+        "rho",
+        "beta",
+        "lambda_max",
+        "alpha",
+        "eps",
+        "threshold_k",
+        "horizon_s",
+        "average_s",
+        "calibration_s",
+    )
+    shared = {k: num(cfg, f"filter.{k}", float) for k in floats}
+    shared.update({k: f[k] for k in ("weight", "q_form")})
+    shared.update({k: num(cfg, f"filter.{k}", bool) for k in ("adapt_r", "psd_estimators")})
+    variants = tuple(preset(str(name), **shared) for name in f.variants)
+    return EstimationConfig(
+        window=window,
+        filters=variants,
+        primary=str(f.primary),
+        protocol=str(cfg.protocol.identify_on),
+        smoother=bool(f.smoother),
+        history_s=max(num(cfg, "case.history_s", float), float(m.get("min_history_s", 0.0))),
+        segment_s=num(cfg, "case.segment_s", float),
+        coordinates=str(f.get("coordinates", "full")),
+        q0_scale=num(cfg, "filter.q0_scale", float, optional=True) or 1.0,
+        r0_scale=num(cfg, "filter.r0_scale", float, optional=True) or 1.0,
+        keep_series=series_from_cfg(cfg, samples) if samples is not None else True,
+    )
+
+
+def science_of(cfg: DictConfig) -> dict:
+    """The resolved config without the output-only keys (what a job's hash covers)."""
+    d = OmegaConf.to_container(cfg, resolve=True)
+    return {k: v for k, v in d.items() if k not in OUTPUT_KEYS}  # type: ignore[union-attr]
+
+
+def one_sentence(exc: BaseException) -> str:
+    """One sentence for a Hydra/OmegaConf composition or override error."""
+    from hydra.errors import MissingConfigException
+
+    if isinstance(exc, MissingConfigException) and exc.missing_cfg_file:
+        group, _, name = str(exc.missing_cfg_file).rpartition("/")
+        opts = list(exc.options or [])
+        if group:
+            from workbench.errors import close_matches
+
+            return (
+                f"unknown {group} option {name!r}{close_matches(name, opts)}; "
+                f"expected one of {', '.join(opts)}."
+                if opts
+                else f"unknown config group {group!r} (in {exc.missing_cfg_file!r})."
+            )
+    from hydra.errors import ConfigCompositionException, OverrideParseException
+
+    first = " ".join(str(exc).split("\n")[0].split())
+    if isinstance(exc, OverrideParseException):
+        return f"cannot parse the override {exc.override!r}: {first.rstrip('.')}."
+    if isinstance(exc, ConfigCompositionException) and first.startswith("Could not override '"):
+        key = first.split("'")[1]
+        cause = str(exc.__cause__ or "")
+        if "not in struct" in cause:
+            return (
+                f"unknown setting {key!r} (`python -m workbench --cfg job` lists the "
+                f"settings; +{key}=... adds a new key)."
+            )
+    text = first
+    cause = exc.__cause__
+    if cause is not None and str(cause).strip():
+        text = f"{text.rstrip('.')}: {str(cause).splitlines()[0].strip()}"
+    return text if text.endswith(".") else text + "."
+
+
+def run_hydra_app(app: Callable[[], object], failed: Callable[[], list] | None = None) -> int:
+    """Run a ``@hydra.main`` app; composition errors become one sentence and exit code 2.
+
+    Parameters
+    ----------
+    app : callable
+        The decorated Hydra main function (called without arguments; it parses ``sys.argv``).
+    failed : callable, optional
+        Returns the kinds of the jobs that failed in a multirun ("user" or "bug"), for the
+        exit code: 2 if all were bad input, 1 otherwise.
+
+    Returns
+    -------
+    int
+        The exit code. ``WORKBENCH_DEBUG=1`` re-raises composition errors with the traceback.
+    """
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    os.environ["WORKBENCH_LAUNCH_ID"] = secrets.token_hex(3)  # per launch; workers inherit it
+    # the tuned-config search path (experiments/studies/conf) may not exist yet: not a problem
+    quiet = "ignore:provider=hydra.searchpath in main:UserWarning"
+    warnings.filterwarnings("ignore", message="provider=hydra.searchpath in main")
+    old = os.environ.get("PYTHONWARNINGS", "")
+    if quiet not in old:  # worker processes inherit it
+        os.environ["PYTHONWARNINGS"] = f"{old},{quiet}" if old else quiet
+    debug = bool(os.environ.get("WORKBENCH_DEBUG"))
+    os.environ["HYDRA_FULL_ERROR"] = "1"  # let composition errors reach us (below)
+    try:
+        app()
+    except (HydraException, OmegaConfBaseException) as exc:
+        if debug:
+            raise
+        print(f"error: {one_sentence(exc)}", file=sys.stderr)
+        return 2
+    kinds = failed() if failed is not None else []
+    if kinds:
+        return 2 if set(kinds) == {"user"} else 1
+    return 0
