@@ -232,7 +232,19 @@ def suggest(trial, params: list[Param], cfg: DictConfig) -> dict[str, object]:
 
 
 def with_values(cfg: DictConfig, values: dict[str, object]) -> DictConfig:
-    """A copy of ``cfg`` with the given settings (config paths) replaced."""
+    """A copy of ``cfg`` with the given settings (config paths) replaced.
+
+    Parameters
+    ----------
+    cfg : DictConfig
+        The configuration (resolved into the copy).
+    values : dict
+        Config path to value.
+
+    Returns
+    -------
+    DictConfig
+    """
     out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     for k, v in values.items():
         OmegaConf.update(out, k, v, merge=False)
@@ -323,7 +335,19 @@ def study_paths(name: str) -> tuple[Path, Path]:
 
 
 def make_storage(st: DictConfig, folder: Path):
-    """The Optuna storage of a study config (SQLite file by default, or a journal file)."""
+    """The Optuna storage of a study config (SQLite file by default, or a journal file).
+
+    Parameters
+    ----------
+    st : DictConfig
+        The study config (``storage``: sqlite, journal or a URL).
+    folder : Path
+        The study folder (created).
+
+    Returns
+    -------
+    str or optuna.storages.JournalStorage
+    """
     import optuna
 
     kind = str(st.storage)
@@ -340,7 +364,19 @@ def make_storage(st: DictConfig, folder: Path):
 
 
 def make_sampler(st: DictConfig, seed: int):
-    """The Optuna sampler of a study config."""
+    """The Optuna sampler of a study config.
+
+    Parameters
+    ----------
+    st : DictConfig
+        The study config.
+    seed : int
+        Sampler seed.
+
+    Returns
+    -------
+    optuna.samplers.BaseSampler
+    """
     import optuna
 
     name = str(st.sampler)
@@ -357,7 +393,19 @@ def make_sampler(st: DictConfig, seed: int):
 
 
 def make_pruner(st: DictConfig, multi: bool):
-    """The Optuna pruner (none for two objectives: Optuna cannot prune those)."""
+    """The Optuna pruner (none for two objectives: Optuna cannot prune those).
+
+    Parameters
+    ----------
+    st : DictConfig
+        The study config.
+    multi : bool
+        Two objectives.
+
+    Returns
+    -------
+    optuna.pruners.BasePruner
+    """
     import optuna
 
     name = str(st.pruner)
@@ -547,7 +595,19 @@ def _n_finished(study) -> int:
 
 
 def best_trial(study, names: tuple[str, ...]):
-    """The best completed trial (two objectives: the Pareto trial with the lowest RMSE)."""
+    """The best completed trial (two objectives: the Pareto trial with the lowest RMSE).
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study.
+    names : tuple of str
+        Objective names (the first is the RMSE).
+
+    Returns
+    -------
+    optuna.trial.FrozenTrial
+    """
     if len(names) == 1:
         return study.best_trial
     front = study.best_trials
@@ -557,7 +617,32 @@ def best_trial(study, names: tuple[str, ...]):
 
 
 def held_out(study, params, base, train, test, chunk, names) -> dict:
-    """Evaluate the best trial and the default (paper) settings on the train and test samples."""
+    """Evaluate the best trial and the default (paper) settings on the train and test samples.
+
+    Cached in the study's user attributes (keyed by the best trial and the test samples), so
+    a re-export does not recompute.
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study.
+    params : list of Param
+        The search space (its defaults are the configured values).
+    base : DictConfig
+        The experiment config the trials started from.
+    train, test : list of str
+        Training and held-out samples.
+    chunk : int
+        Samples per batch.
+    names : tuple of str
+        Objective names.
+
+    Returns
+    -------
+    dict
+        Summary with ``heldout`` (mean RMSE per setting and split), the best trial, its
+        settings and override string.
+    """
     from optuna.trial import TrialState
 
     complete = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
@@ -622,7 +707,32 @@ def _values_of(trial, params, base) -> dict:
 
 
 def export(study, params, summary, folder: Path, conf_out: Path, base, names, plots: bool):
-    """Write trials.nc, best_overrides.txt, the tuned configs and the figures."""
+    """Write trials.nc, best_overrides.txt, the tuned configs and the figures.
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study.
+    params : list of Param
+        The search space.
+    summary : dict
+        :func:`held_out` result.
+    folder : Path
+        The study folder.
+    conf_out : Path
+        Folder of the tuned configs (``<group>/tuned_<study>.yaml``).
+    base : DictConfig
+        The experiment config the trials started from.
+    names : tuple of str
+        Objective names.
+    plots : bool
+        Also save the figures.
+
+    Returns
+    -------
+    dict
+        Name to path of every file written.
+    """
     import xarray as xr
 
     from workbench.data.cache import write_netcdf_atomic
@@ -803,7 +913,22 @@ def _write_text_atomic(path: Path, text: str) -> None:
 
 
 def save_plots(study, folder: Path, names) -> dict[str, Path]:
-    """Optuna's matplotlib figures of the study as PNG (those the trials allow)."""
+    """Optuna's matplotlib figures of the study as PNG (those the trials allow).
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study.
+    folder : Path
+        Where the PNGs go.
+    names : tuple of str
+        Objective names.
+
+    Returns
+    -------
+    dict
+        ``plot_<name>`` to path.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
