@@ -12,6 +12,8 @@ defaults:
   - protocol: measurement
   - _self_
 
+job: estimate     # estimate (the filters over case.samples) | analysis (the paper's single-window
+                  # analyses of DLC1/DLC2 for the report: workbench.analysis; +point=figures)
 save: true        # write result.nc and run.json into the job directory (and the job store)
 resume: true      # serve a job whose identical config (hash) finished before from the store
 series: auto      # time series kept: auto (all for <= 4 samples, else S1, S5, S6), all, none, [ids]

@@ -111,7 +111,8 @@ def test_each_sweep_expands_to_the_expected_jobs(sweep):
 def test_paper_sweep_points_and_command_line_combination():
     jobs = expand("paper")
     points = [j[0].split("=")[1] for j in jobs]
-    assert len(points) == 13 and {"rank3", "rank4", "rank6", "rank8", "truth"} <= set(points)
+    assert len(points) == 14 and {"rank3", "rank4", "rank6", "rank8", "truth"} <= set(points)
+    assert "figures" in points  # the paper analyses (analysis.nc)
     assert set(points) == {f.stem for f in (CONF / "point").glob("*.yaml")}
     combo = expand("rank", ["model.window=50,100,200"])
     assert len(combo) == 12 and ["model.rank=3", "model.window=50"] in combo
@@ -324,3 +325,21 @@ def test_combine_needs_job_files(tmp_path):
 
     with pytest.raises(DataError, match="no job results"):
         combine(tmp_path)
+
+
+def test_analysis_jobs_are_written_beside_the_combined_results(tmp_path):
+    exp = tmp_path / "exp"
+    p = wb(["-m", "job=analysis,estimate", "filter=kf,sage_husa", "series=none", *TINY], exp)
+    assert p.returncode == 0, p.stderr
+    (sweep_dir,) = (exp / "sweeps" / "adhoc").iterdir()
+    ds = xr.load_dataset(sweep_dir / "results.nc")
+    # string coordinates of different widths survive the netCDF round trip (no truncation)
+    assert list(ds["filter"].values) == ["kf", "sage_husa"]
+    assert list(ds["job"].values) == ["estimate"]  # the analyses are not combined
+    names = sorted(f.name for f in sweep_dir.glob("analysis_*.nc"))
+    assert len(names) == 2
+    an = xr.load_dataset(sweep_dir / names[0]).squeeze(drop=True)  # length-1 swept dims
+    assert an.attrs["result_kind"] == "paper_analysis"
+    assert an.attrs["provenance_status"] == "ok"
+    assert list(an["dlc"].values) == ["DLC1", "DLC2"]
+    assert abs(float(an["dmd_freq_heave"].sel(dlc="DLC1")) / 0.6283 - 1) < 0.003  # C2

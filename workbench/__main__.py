@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 import hydra
+import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from workbench.config import (  # noqa: F401 - re-exported for the entry points and tests
@@ -39,12 +40,26 @@ from workbench.config import (  # noqa: F401 - re-exported for the entry points 
     series_from_cfg,
     source_from_cfg,
 )
-from workbench.errors import WorkbenchError
+from workbench.errors import ConfigError, WorkbenchError
 
 log = logging.getLogger("workbench")
 
 _conf_dir = conf_dir
 _num = num
+
+
+def _analysis_lines(ds) -> str:
+    """Headline numbers of a paper analysis (workbench.analysis)."""
+    ds = ds.squeeze(drop=True)  # swept parameters of a multirun job
+    f = {k: ds[k].values for k in ("dmd_freq_heave", "fft_peak", "welch_peak")}
+    e1 = ds["sv_energy"].sel(dlc=ds["dlc"].values[0]).values
+    keep = int(np.searchsorted(e1, 0.95) + 1)
+    return (
+        f"paper analyses ({', '.join(map(str, ds['dlc'].values))}): heave DMD "
+        f"{f['dmd_freq_heave'][0]:.4f} vs FFT {f['fft_peak'][0]:.4f} rad/s (regular), DMD "
+        f"{f['dmd_freq_heave'][1]:.4f} vs Welch {f['welch_peak'][1]:.4f} rad/s (stochastic); "
+        f"95 % energy keeps {keep} singular values (first {100 * e1[0]:.1f} %)."
+    )
 
 
 def _summary_line(outcome, swept: dict, wall: float) -> str:
@@ -53,6 +68,8 @@ def _summary_line(outcome, swept: dict, wall: float) -> str:
         return f"{label}: FAILED - {outcome.prov.get('error', '')}"
     sm = outcome.prov["summary"]
     how = "from the store" if outcome.served else f"{wall:.1f} s"
+    if sm.get("kind"):
+        return f"{label}: {_analysis_lines(outcome.ds)} [{how}]"
     return (
         f"{label}: {sm['samples']} sample(s), Measure {sm['measure']:.4f} -> DMD prior "
         f"{sm['dmd_prior']:.4f} -> {sm['primary']} {sm['kalman']:.4f} "
@@ -85,7 +102,18 @@ def run(cfg: DictConfig) -> int:
     swept = swept_from_overrides(overrides) if multirun else {}
     save = _num(cfg, "save", bool)
 
+    job = str(cfg.get("job", "estimate"))
+    if job not in ("estimate", "analysis"):
+        raise ConfigError(f"job must be 'estimate' or 'analysis', got {job!r}.")
+
     def compute():
+        if job == "analysis":
+            from workbench.analysis import AnalysisConfig, paper_analysis
+
+            log.info("the paper's single-window analyses of DLC1 and DLC2 (workbench.analysis)")
+            return paper_analysis(
+                AnalysisConfig(rank=_num(cfg.model, "rank", int)), source=source_from_cfg(cfg.data)
+            )
         samples = samples_from_cfg(cfg)
         est_cfg = estimation_config_from_cfg(cfg, samples)
         return estimate(
@@ -116,7 +144,9 @@ def run(cfg: DictConfig) -> int:
         return 0
     ds = outcome.ds
     con = console()
-    if ds.sizes.get("sample", 1) == 1:
+    if job == "analysis":
+        con.print(_analysis_lines(ds))
+    elif ds.sizes.get("sample", 1) == 1:
         con.print(results_table(ds))
         sample = str(ds["sample"].values[0])
         others = [
@@ -137,7 +167,7 @@ def run(cfg: DictConfig) -> int:
         )
     else:
         con.print(samples_table(ds))
-    if ds.attrs["protocol"] == "truth":
+    if ds.attrs.get("protocol") == "truth":
         con.print(f"[yellow]Note: {ds.attrs['protocol_note']}.[/yellow]")
     if outcome.served:
         con.print(

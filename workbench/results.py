@@ -43,6 +43,7 @@ import numpy as np
 import xarray as xr
 
 from workbench import __version__
+from workbench.analysis import KIND as ANALYSIS_KIND
 from workbench.data.cache import _FILE_MODE, write_netcdf_atomic
 from workbench.errors import DataError, WorkbenchError
 
@@ -185,6 +186,7 @@ def key_settings(science: dict) -> dict[str, object]:
     for name, (group, key) in KEY_SETTINGS.items():
         val = (science.get(group) or {}).get(key)
         out[name] = ",".join(map(str, val)) if isinstance(val, list) else val
+    out["job"] = science.get("job", "estimate")
     return out
 
 
@@ -202,6 +204,8 @@ def summarize(ds: xr.Dataset) -> dict[str, object]:
         ``samples``, ``primary``, ``measure``, ``dmd_prior``, ``kalman``, ``ratio`` and, where
         present, ``rts`` and ``physics_kf``.
     """
+    if ds.attrs.get("result_kind") == ANALYSIS_KIND:
+        return {"kind": ANALYSIS_KIND}
     prim = ds.attrs["primary_filter"]
     o = ds["rmse_overall"].sel(group="displacements")
     extra = ("sample",) if "sample" in o.dims else ()
@@ -336,6 +340,9 @@ def parse_value(value: str) -> object:
 
 
 #: Override keys that are not parameters of the result (no dimension).
+#: Name of the analysis file a sweep's collector writes beside :data:`COMBINED`.
+ANALYSIS = "analysis.nc"
+
 NOT_SWEPT = ("hydra", "sweep", "save", "resume", "series", "sweep_name")
 
 
@@ -699,9 +706,14 @@ def combine(sweep_dir: Path) -> xr.Dataset:
             f"no job results under {str(sweep_dir)!r}; expected the directory of a multirun "
             "(python -m workbench -m ... or +sweep=...)."
         )
+    # analysis jobs (job=analysis) are not combined: collect() writes them as analysis.nc
     metas: list[tuple[Path, dict, list[str]]] = []
     oks: dict[int, xr.Dataset] = {}
-    for i, d in enumerate(dirs):
+    for d in dirs:
+        prov = load_run(d, with_data=False)[0]
+        if prov.get("settings", {}).get("job") == "analysis":
+            continue
+        i = len(metas)
         prov, ds = load_run(d)
         if prov.get("status") == "ok" and ds is None:
             prov = {**prov, "status": "failed", "error": "result.nc is missing"}
@@ -805,6 +817,10 @@ def combine(sweep_dir: Path) -> xr.Dataset:
         for d, prov, _ in metas
         if prov.get("status") != "ok"
     ]
+    for v in combined.variables.values():  # a job file's fixed string width must not truncate
+        if v.dtype.kind in "USO":
+            v.encoding.pop("dtype", None)
+            v.encoding.pop("char_dim_name", None)
     combined.attrs.update(
         {
             "title": "W-DMD + Kalman state estimation: combined sweep",
@@ -862,15 +878,50 @@ def _clean(ds: xr.Dataset) -> xr.Dataset:
     return out
 
 
+def analyses(sweep_dir: Path) -> list[tuple[Path, xr.Dataset]]:
+    """The finished analysis jobs (``job=analysis``) of a multirun, with their datasets.
+
+    Parameters
+    ----------
+    sweep_dir : Path
+        The multirun directory.
+
+    Returns
+    -------
+    list of (Path, xarray.Dataset)
+        Job directory and dataset (with its ``provenance_*`` attributes) of each.
+    """
+    out = []
+    for d in job_dirs(Path(sweep_dir)):
+        prov = load_run(d, with_data=False)[0]
+        if prov.get("settings", {}).get("job") == "analysis" and prov.get("status") == "ok":
+            ds = load_run(d)[1]
+            if ds is not None:
+                out.append((d, ds))
+    return out
+
+
 def collect(sweep_dir: Path) -> tuple[Path, xr.Dataset]:
     """Combine a multirun's job files and write ``results.nc`` into its directory atomically.
+
+    An analysis job (``job=analysis``, :mod:`workbench.analysis`) is written as
+    ``analysis.nc`` beside it (``analysis_<job dir>.nc`` when there are several).
 
     Returns
     -------
     tuple of (Path, xarray.Dataset)
         The file written and the combined dataset.
     """
+    sweep_dir = Path(sweep_dir)
+    found = analyses(sweep_dir)
+    written = []
+    for d, a in found:
+        name = ANALYSIS if len(found) == 1 else f"analysis_{d.name}.nc"
+        write_netcdf_atomic(a, sweep_dir / name, encoding=encoding_for(a))
+        written.append((sweep_dir / name, a))
+    if written and len(written) == len(job_dirs(sweep_dir)):  # nothing but analyses
+        return written[0]
     ds = combine(sweep_dir)
-    path = Path(sweep_dir) / COMBINED
+    path = sweep_dir / COMBINED
     write_netcdf_atomic(ds, path, encoding=encoding_for(ds))
     return path, ds

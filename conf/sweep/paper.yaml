@@ -4,9 +4,10 @@
 # (Tables 3-4, Figs. 18-19, claims C9-C11), and on the eight segment-A samples the estimate
 # protocol, windows of 50 and 200, alpha at both ends of 0.02-0.1, the threshold refresh and
 # the fixed-model DMDc and input-free DMD baselines. Every point runs the four filters and RTS.
+# The point `figures` is no estimation: the paper's single-window analyses (analysis.nc).
 sweep_name: paper
 hydra:
   mode: MULTIRUN
   sweeper:
     params:
-      +point: rank3,rank4,rank6,rank8,truth,estimate,window50,window200,alpha002,alpha010,threshold,dmdc,dmd
+      +point: figures,rank3,rank4,rank6,rank8,truth,estimate,window50,window200,alpha002,alpha010,threshold,dmdc,dmd
