@@ -45,7 +45,7 @@ from workbench.data import (
     load_sample,
     state_matrix,
 )
-from workbench.data.schema import DISPLACEMENTS, units
+from workbench.data.schema import DISPLACEMENTS, INPUTS, units
 from workbench.errors import ConfigError, DataError
 from workbench.filters import PRESETS, FilterSettings, rts_smooth, run_filters
 from workbench.filters.astkf import project_psd
@@ -881,6 +881,8 @@ def estimate(
         "variable": ("variable", list(STATES), {"long_name": "state variable"}),
         "variable_units": ("variable", var_units, {"long_name": "physical unit of the variable"}),
         "group": ("group", ["displacements", "all"], {"long_name": "channels of an overall RMSE"}),
+        "input": ("input", list(INPUTS), {"long_name": "model input"}),
+        "input_units": ("input", [units(v) for v in INPUTS], {"long_name": "unit of the input"}),
         "horizon": (
             "horizon",
             np.asarray(cfg.horizons_s, float),
@@ -938,6 +940,16 @@ def estimate(
             ("sample", "variable"),
             std,
             {"units": "see variable_units", "long_name": "scaler standard deviation"},
+        ),
+        "input_mean": (
+            ("sample", "input"),
+            np.stack([[p.ds[u].values[p.seg].mean() for u in INPUTS] for p in preps]),
+            {"units": "see input_units", "long_name": "mean of the input over the segment"},
+        ),
+        "input_std": (
+            ("sample", "input"),
+            np.stack([[p.ds[u].values[p.seg].std() for u in INPUTS] for p in preps]),
+            {"units": "see input_units", "long_name": "std of the input over the segment"},
         ),
         "stabilized_eigs": (
             ("sample",),

@@ -1,0 +1,189 @@
+"""What a report is built from: stored netCDF results, classified by their content.
+
+``python -m workbench.report RESULTS...`` accepts any mix of
+
+* a sweep directory (its ``results.nc`` and, if present, ``analysis.nc``);
+* a combined ``results.nc`` or a single job's ``result.nc`` (estimation results: they hold
+  ``rmse_overall``);
+* a paper analysis (``analysis.nc`` or the ``result.nc`` of a ``job=analysis`` job:
+  ``result_kind = "paper_analysis"``, :mod:`workbench.analysis`);
+* an Optuna study export (``trials.nc`` or its study directory, :mod:`workbench.tune`).
+
+Nothing is simulated or estimated here. A file that cannot be read or classified, two
+estimation results, or no estimation result at all give one sentence naming what to run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import xarray as xr
+
+from workbench.errors import DataError
+
+#: The command that produces everything the reference report needs.
+PAPER_COMMAND = "python -m workbench +sweep=paper"
+
+
+@dataclass
+class Inputs:
+    """The datasets a report is built from (each with the path it was read from).
+
+    Attributes
+    ----------
+    results : xarray.Dataset or None
+        Estimation results (a combined sweep or one job), length-1 swept dims squeezed.
+    analysis : xarray.Dataset or None
+        The paper's single-window analyses.
+    study : xarray.Dataset or None
+        An Optuna study export.
+    paths : dict
+        ``results``/``analysis``/``study`` -> the file read.
+    """
+
+    results: xr.Dataset | None = None
+    analysis: xr.Dataset | None = None
+    study: xr.Dataset | None = None
+    paths: dict[str, Path] = field(default_factory=dict)
+
+    def need(self, kind: str, variables: tuple[str, ...], what: str) -> xr.Dataset:
+        """The dataset of ``kind``, checked to hold ``variables`` (for ``what``).
+
+        Parameters
+        ----------
+        kind : {"results", "analysis", "study"}
+            Which input.
+        variables : tuple of str
+            Variables the caller needs.
+        what : str
+            What they are needed for (named in the error).
+
+        Returns
+        -------
+        xarray.Dataset
+
+        Raises
+        ------
+        DataError
+            The input is absent or lacks a variable.
+        """
+        ds = getattr(self, kind)
+        if ds is None:
+            raise DataError(f"{what} needs {HOW[kind]}")
+        missing = [v for v in variables if v not in ds.variables]
+        if missing:
+            raise DataError(
+                f"{str(self.paths[kind])!r} lacks the variable {missing[0]!r} needed for {what}; "
+                f"it was written by another version or is not {HOW[kind]}"
+            )
+        return ds
+
+
+HOW = {
+    "results": f"estimation results (a sweep's results.nc: run `{PAPER_COMMAND}` first).",
+    "analysis": (
+        "the paper analyses (analysis.nc of the paper sweep, or "
+        "`python -m workbench +point=figures`)."
+    ),
+    "study": "an Optuna study export (trials.nc: run `python -m workbench.tune` first).",
+}
+
+
+def _open(path: Path) -> xr.Dataset:
+    try:
+        return xr.load_dataset(path)
+    except (OSError, ValueError, RuntimeError, KeyError):
+        raise DataError(f"{str(path)!r} is not a readable netCDF file.") from None
+
+
+def _kind(ds: xr.Dataset) -> str | None:
+    if ds.attrs.get("result_kind") == "paper_analysis":
+        return "analysis"
+    if "trial" in ds.dims and any(str(v).startswith("objective_") for v in ds.data_vars):
+        return "study"
+    if "rmse_overall" in ds.variables:
+        return "results"
+    return None
+
+
+def _squeeze_swept(ds: xr.Dataset) -> xr.Dataset:
+    """Drop length-1 swept dimensions (a single job's parameters) but keep sample/estimator."""
+    keep = {"sample", "estimator", "variable", "group", "horizon", "step", "dlc", "trial"}
+    return ds.squeeze([d for d in ds.dims if ds.sizes[d] == 1 and d not in keep], drop=False)
+
+
+def expand(arg: str | Path) -> list[Path]:
+    """The files an argument names (a sweep or study directory expands to its netCDF files).
+
+    Parameters
+    ----------
+    arg : str or Path
+        A file or a directory.
+
+    Returns
+    -------
+    list of Path
+
+    Raises
+    ------
+    DataError
+        The path does not exist, or a directory holds none of the expected files.
+    """
+    p = Path(arg)
+    if not p.exists():
+        raise DataError(f"{str(p)!r} does not exist; run `{PAPER_COMMAND}` first.")
+    if p.is_file():
+        return [p]
+    found = [p / n for n in ("results.nc", "analysis.nc", "trials.nc") if (p / n).exists()]
+    found += sorted(p.glob("analysis_*.nc"))
+    if not found and (p / "result.nc").exists():
+        found = [p / "result.nc"]
+    if not found:
+        raise DataError(
+            f"{str(p)!r} holds no results.nc, analysis.nc, trials.nc or result.nc; "
+            f"run `{PAPER_COMMAND}` (or `python -m workbench.runs collect {p}`) first."
+        )
+    return found
+
+
+def load_inputs(args: list[str | Path]) -> Inputs:
+    """Read and classify the report's inputs.
+
+    Parameters
+    ----------
+    args : list of str or Path
+        Files or directories (module docstring).
+
+    Returns
+    -------
+    Inputs
+
+    Raises
+    ------
+    DataError
+        Unreadable or unclassifiable files, two inputs of one kind, or no estimation results.
+    """
+    if not args:
+        raise DataError(f"no results given; run `{PAPER_COMMAND}` and pass its sweep directory.")
+    inp = Inputs()
+    for arg in args:
+        for path in expand(arg):
+            ds = _open(path)
+            kind = _kind(ds)
+            if kind is None:
+                raise DataError(
+                    f"{str(path)!r} is neither estimation results, a paper analysis nor a study "
+                    "export (no rmse_overall, result_kind or trial dimension)."
+                )
+            if getattr(inp, kind) is not None:
+                raise DataError(
+                    f"two {kind} inputs ({str(inp.paths[kind])!r} and {str(path)!r}); "
+                    "a report takes one of each (combine sweeps with `python -m workbench.runs "
+                    "collect`)."
+                )
+            setattr(inp, kind, _squeeze_swept(ds) if kind != "study" else ds)
+            inp.paths[kind] = path
+    if inp.results is None:
+        raise DataError(f"no estimation results among the inputs; {HOW['results']}")
+    return inp

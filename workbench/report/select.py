@@ -1,0 +1,187 @@
+"""Picking settings out of stored results: the base point, one-setting sensitivities.
+
+The paper sweep (``+sweep=paper``) has a ``point`` dimension whose points carry their settings
+as ``run_<setting>`` variables; a plain sweep (``+sweep=rank``) has a dimension per swept key
+(``model_rank``). Both are handled: :func:`sensitivity` returns, for one setting, the selectors
+of the results that differ from the base only in that setting.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+#: Settings of a sensitivity, their ``run_*`` variable, and the dims of a plain sweep.
+SETTINGS = {
+    "rank": ("run_rank", ("model_rank",)),
+    "window": ("run_window", ("model_window",)),
+    "alpha": ("run_alpha", ("filter_alpha",)),
+    "threshold": ("run_refresh", ("filter_threshold_k", "model_refresh")),
+}
+#: ``run_*`` settings that must equal the base's for a point to enter a sensitivity.
+_SAME = (
+    "run_rank",
+    "run_window",
+    "run_alpha",
+    "run_threshold_k",
+    "run_refresh",
+    "run_protocol",
+    "run_model",
+    "run_method",
+    "run_primary",
+    "run_noise",
+    "run_data",
+)
+LABELS = {
+    "measure": "Measure",
+    "dmd_prior": "DMD prior",
+    "kf": "KF",
+    "stf": "STF",
+    "sage_husa": "Sage-Husa",
+    "astkf": "ASTKF",
+    "rts": "RTS (smoother)",
+    "physics_kf": "physics KF",
+}
+
+
+def primary(results: xr.Dataset) -> str:
+    """The primary filter of the results (``astkf`` in the paper set-up)."""
+    return str(results.attrs.get("primary_filter", "astkf"))
+
+
+def base_point(results: xr.Dataset) -> str | None:
+    """The reference setting: point ``rank6`` of the paper sweep (None without a point dim)."""
+    if "point" not in results.dims:
+        return None
+    pts = [str(p) for p in results["point"].values]
+    return "rank6" if "rank6" in pts else pts[0]
+
+
+def at(results: xr.Dataset, sel: dict | None) -> xr.Dataset:
+    """The results at a selector (``{}`` or None: as they are, other swept dims at index 0)."""
+    ds = results.sel(sel) if sel else results
+    extra = [d for d in ds.dims if d not in _DATA_DIMS]
+    return ds.isel({d: 0 for d in extra}) if extra else ds
+
+
+_DATA_DIMS = {"sample", "estimator", "variable", "group", "horizon", "step"}
+
+
+def base(results: xr.Dataset) -> dict:
+    """Selector of the base setting."""
+    p = base_point(results)
+    return {"point": p} if p is not None else {}
+
+
+def setting(results: xr.Dataset, sel: dict, name: str) -> str:
+    """A ``run_<name>`` setting of the results at a selector ('' if not recorded)."""
+    var = f"run_{name}"
+    if var not in results:
+        return ""
+    v = results[var]
+    v = v.sel({k: s for k, s in sel.items() if k in v.dims})
+    v = v.isel({d: 0 for d in v.dims})
+    return str(v.item())
+
+
+def points_with(results: xr.Dataset, **settings: str) -> list[str]:
+    """Points of the paper sweep whose ``run_*`` settings equal the given ones."""
+    if "point" not in results.dims:
+        return []
+    out = []
+    for p in results["point"].values:
+        if all(setting(results, {"point": p}, k) == str(v) for k, v in settings.items()):
+            out.append(str(p))
+    return out
+
+
+def sensitivity(results: xr.Dataset, name: str) -> list[tuple[str, dict]]:
+    """(label, selector) of the results that differ from the base only in one setting.
+
+    Parameters
+    ----------
+    results : xarray.Dataset
+        Estimation results.
+    name : {"rank", "window", "alpha", "threshold"}
+        The setting.
+
+    Returns
+    -------
+    list of (str, dict)
+        Sorted by the setting's value; empty when the results do not vary it.
+    """
+    var, dims = SETTINGS[name]
+    for d in dims:  # a plain sweep over the setting
+        if d in results.dims and results.sizes[d] > 1:
+            vals = list(results[d].values)
+            return [(f"{_short(d)} {v}", {d: v}) for v in vals]
+    if "point" not in results.dims:
+        return []
+    b = base(results)
+    ref = {k: setting(results, b, k[4:]) for k in _SAME if k in results}
+    out = []
+    for p in results["point"].values:
+        s = {"point": str(p)}
+        mine = {k: setting(results, s, k[4:]) for k in ref}
+        differ = [k for k in ref if mine[k] != ref[k]]
+        allowed = {var} | ({"run_threshold_k"} if name == "threshold" else set())
+        if set(differ) <= allowed and (differ or s == b):
+            out.append((_label(name, mine), s))
+    return sorted(out, key=lambda t: _sort_key(name, t[0]))
+
+
+def _label(name: str, mine: dict) -> str:
+    if name == "threshold":
+        if mine.get("run_refresh") == "threshold":
+            return f"threshold k = {mine.get('run_threshold_k')}"
+        return f"refresh {mine.get('run_refresh')}"
+    return f"{name} {mine.get(SETTINGS[name][0])}"
+
+
+def _short(dim: str) -> str:
+    return dim.split("_", 1)[-1]
+
+
+def _sort_key(name: str, label: str) -> tuple:
+    tail = label.rsplit(" ", 1)[-1]
+    try:
+        return (0, float(tail), label)
+    except ValueError:
+        return (1, 0.0, label)
+
+
+def overall(
+    results: xr.Dataset, sel: dict | None, estimator: str, group: str = "displacements"
+) -> xr.DataArray:
+    """Overall RMSE per sample of one estimator at a selector (samples without a value dropped).
+
+    Parameters
+    ----------
+    results : xarray.Dataset
+        Estimation results.
+    sel : dict or None
+        Selector (:func:`sensitivity`, :func:`base`).
+    estimator : str
+        Estimator name.
+    group : {"displacements", "all"}
+        8 displacement channels or all 16 states.
+
+    Returns
+    -------
+    xarray.DataArray
+        Along ``sample``.
+    """
+    ds = at(results, sel)
+    da = ds["rmse_overall"].sel(estimator=estimator, group=group)
+    if "sample" not in da.dims:
+        da = da.expand_dims(sample=[str(ds["sample"].values)])
+    return da.where(np.isfinite(da), drop=True)
+
+
+def common_samples(results: xr.Dataset, sels: list[dict], estimator: str) -> list[str]:
+    """Samples with a finite overall RMSE of ``estimator`` at every selector (matrix order)."""
+    sets = [set(map(str, overall(results, s, estimator)["sample"].values)) for s in sels]
+    if not sets:
+        return []
+    keep = set.intersection(*sets)
+    return [str(s) for s in np.atleast_1d(results["sample"].values) if str(s) in keep]

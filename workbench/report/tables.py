@@ -1,0 +1,911 @@
+"""The report's tables: the paper's Tables 1-4 and claims C1-C11 beside ours, and more.
+
+Beyond the paper: ablation, sensitivities, protocols, natural periods, study, provenance.
+
+Every function takes the stored datasets (:class:`~workbench.report.inputs.Inputs`) and returns
+a :class:`~workbench.report.document.Table`; nothing is simulated or estimated. A needed
+variable that is absent raises :class:`~workbench.errors.DataError` naming it (the CLI's one
+sentence and exit code 2). The paper's numbers come from :func:`workbench.reference.paper`.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import xarray as xr
+
+from workbench.data.cases import get_sample
+from workbench.data.schema import units
+from workbench.reference import paper
+from workbench.report.document import Table
+from workbench.report.inputs import Inputs
+from workbench.report.select import (
+    LABELS,
+    at,
+    base,
+    common_samples,
+    overall,
+    points_with,
+    primary,
+    sensitivity,
+    setting,
+)
+
+PRETTY = {
+    "PtfmSurge": "Surge",
+    "PtfmSway": "Sway",
+    "PtfmHeave": "Heave",
+    "PtfmRoll": "Roll",
+    "PtfmPitch": "Pitch",
+    "PtfmYaw": "Yaw",
+    "TTDspFA": "TTDspFA",
+    "RotSpeed": "RotSpeed",
+}
+
+
+def _f(x: object) -> float:
+    try:
+        v = float(np.asarray(x).squeeze())
+    except (TypeError, ValueError):
+        return float("nan")
+    return v
+
+
+def _base_label(results: xr.Dataset) -> str:
+    b = base(results)
+    if b:
+        return f"point `{b['point']}`"
+    return "the results"
+
+
+def _samples(results: xr.Dataset) -> list[str]:
+    return [str(s) for s in np.atleast_1d(results["sample"].values)]
+
+
+# ---------------------------------------------------------------------------- paper tables
+def table1(inp: Inputs) -> Table:
+    """Table 1: the load-case matrix, the paper's window statistics of the inputs beside ours.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs (estimation results needed; ``input_mean``/``input_std`` optional).
+
+    Returns
+    -------
+    Table
+    """
+    res = inp.need("results", ("rmse_overall",), "Table 1")
+    ds = at(res, base(res))
+    has = "input_mean" in ds
+    rows = []
+    for s in _samples(ds):
+        smp = get_sample(s)
+        p = smp.paper
+        ours = [float("nan")] * 4
+        if has:
+            m = ds["input_mean"].sel(sample=s)
+            sd = ds["input_std"].sel(sample=s)
+            ours = [
+                _f(m.sel(input="Wind1VelX")),
+                _f(sd.sel(input="Wind1VelX")),
+                _f(m.sel(input="Wave1Elev")),
+                _f(sd.sel(input="Wave1Elev")),
+            ]
+        case = get_case_row(smp.dlc)
+        rows.append(
+            [
+                s,
+                smp.dlc,
+                case,
+                smp.segment,
+                f"{smp.t_start:.0f}-{smp.t_end:.0f}",
+                p.get("paper_vel_mean"),
+                ours[0],
+                p.get("paper_vel_std"),
+                ours[1],
+                p.get("paper_ele_mean"),
+                ours[2],
+                p.get("paper_ele_std"),
+                ours[3],
+            ]
+        )
+    notes = (
+        "Wind speed (m/s) and wave elevation (m) over each 40 s analysis segment; the paper's "
+        "values where it prints them (blank otherwise)."
+    )
+    if not has:
+        notes += " Our input statistics are absent from these results (older version)."
+    return Table(
+        "table1",
+        "Table 1 - load-case matrix: input statistics per sample, paper | ours",
+        [
+            "sample",
+            "DLC",
+            "case",
+            "segment",
+            "window (s)",
+            "U mean paper",
+            "U mean ours",
+            "U std paper",
+            "U std ours",
+            "eta mean paper",
+            "eta mean ours",
+            "eta std paper",
+            "eta std ours",
+        ],
+        rows,
+        notes,
+        digits=3,
+    )
+
+
+def get_case_row(dlc: str) -> str:
+    """A load case in a few words (wave Hs/Tp, wind), for Table 1.
+
+    Parameters
+    ----------
+    dlc : str
+        ``DLC1`` .. ``DLC8``.
+
+    Returns
+    -------
+    str
+    """
+    from workbench.data.cases import get_case
+
+    c = get_case(dlc)
+    return f"{c.wave} Hs {c.hs:g} m Tp {c.tp:g} s, {c.wind} wind {c.wind_mean:g} m/s"
+
+
+def table2(inp: Inputs) -> list[Table]:
+    """Table 2: response statistics of DLC1 and DLC2, paper | ours.
+
+    The paper's are over 0-1800 s; ours over 0-1800 s and 200-1800 s.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs (the paper analyses needed).
+
+    Returns
+    -------
+    list of Table
+        One per DLC.
+    """
+    an = inp.need("analysis", ("stat_mean", "stat_std"), "Table 2")
+    ref = paper()["table2"]
+    out = []
+    for dlc in ("DLC1", "DLC2"):
+        if dlc not in an["dlc"].values:
+            continue
+        rows = []
+        for j, ch in enumerate(ref["channels"]):
+            m = an["stat_mean"].sel(dlc=dlc, channel=ch)
+            s = an["stat_std"].sel(dlc=dlc, channel=ch)
+            rows.append(
+                [
+                    PRETTY[ch],
+                    units(ch),
+                    ref[dlc]["mean"][j],
+                    _f(m.isel(span=0)),
+                    _f(m.isel(span=1)),
+                    ref[dlc]["std"][j],
+                    _f(s.isel(span=0)),
+                    _f(s.isel(span=1)),
+                ]
+            )
+        out.append(
+            Table(
+                f"table2_{dlc.lower()}",
+                f"Table 2 - {dlc} response statistics, paper | ours",
+                [
+                    "channel",
+                    "unit",
+                    "mean paper",
+                    "mean ours 0-1800 s",
+                    "mean ours 200-1800 s",
+                    "std paper",
+                    "std ours 0-1800 s",
+                    "std ours 200-1800 s",
+                ],
+                rows,
+                "The paper's statistics include the start-up transient (0-1800 s); ours are "
+                "given over the same span and after the 200 s start-up. The paper prints heave "
+                "as positive mean (sign convention) and labels rotor speed m/s (it is rpm).",
+            )
+        )
+    return out
+
+
+def table3(inp: Inputs) -> Table:
+    """Table 3: overall RMSE per sample (rank 6), paper | ours, with Kalman/Measure.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs (estimation results).
+
+    Returns
+    -------
+    Table
+    """
+    res = inp.need("results", ("rmse_overall",), "Table 3")
+    b = base(res)
+    prim = primary(res)
+    ref = paper()["table3"]["rows"]
+    rows, acc = [], []
+    for s in _samples(res):
+        o = {e: overall(res, b, e) for e in ("measure", "dmd_prior", prim)}
+        vals = [_pick(o[e], s) for e in ("measure", "dmd_prior", prim)]
+        all16 = _pick(overall(res, b, prim, group="all"), s)
+        if all(np.isnan(v) for v in vals):
+            continue
+        r = ref.get(s, {})
+        pr = r.get("kalman", np.nan) / r["measure"] if r else np.nan
+        rows.append(
+            [
+                s,
+                str(get_sample(s).dlc),
+                r.get("measure"),
+                vals[0],
+                r.get("dmd"),
+                vals[1],
+                r.get("kalman"),
+                vals[2],
+                pr,
+                vals[2] / vals[0] if vals[0] else np.nan,
+                all16,
+            ]
+        )
+        acc.append([r.get("measure", np.nan), vals[0], r.get("dmd", np.nan), vals[1]])
+        acc[-1] += [r.get("kalman", np.nan), vals[2], pr, rows[-1][9], all16]
+    if rows:
+        mean = np.nanmean(np.array(acc, float), axis=0)
+        rows.append(["mean", "", *mean.tolist()])
+    return Table(
+        "table3",
+        f"Table 3 - overall RMSE per sample ({_base_label(res)}), paper | ours",
+        [
+            "sample",
+            "DLC",
+            "Measure paper",
+            "Measure ours",
+            "DMD paper",
+            "DMD prior ours",
+            "Kalman paper",
+            f"{LABELS.get(prim, prim)} ours",
+            "Kalman/Measure paper",
+            "Kalman/Measure ours",
+            f"{LABELS.get(prim, prim)} ours, 16 states",
+        ],
+        rows,
+        "Normalized units (each channel z-scored by its noisy segment measurement). Overall = "
+        "RMS over the 8 displacement channels (Table 4's Overall row equals it); the last column "
+        "is over all 16 states. The ratio Kalman/Measure is the comparable figure across set-ups.",
+    )
+
+
+def _pick(da: xr.DataArray, s: str) -> float:
+    vals = [str(v) for v in np.atleast_1d(da["sample"].values)]
+    return _f(da.sel(sample=s)) if s in vals else float("nan")
+
+
+def table4(inp: Inputs, sample: str = "S6") -> Table:
+    """Table 4: RMSE per state variable of one sample (S6), paper | ours.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs (estimation results with ``rmse``).
+    sample : str
+        The sample (the paper's S6).
+
+    Returns
+    -------
+    Table
+    """
+    res = inp.need("results", ("rmse", "rmse_overall"), "Table 4")
+    ds = at(res, base(res))
+    prim = primary(res)
+    ref = paper()["table4"]
+    if sample not in _samples(ds):
+        sample = _samples(ds)[0]
+    rows = []
+    for v in ref["order"]:
+        r = ref["rows"][v]
+        ours = [_f(ds["rmse"].sel(sample=sample, estimator=e, variable=v)) for e in _cols(prim)]
+        rows.append([PRETTY[v], r["measure"], ours[0], r["dmd"], ours[1], r["kalman"], ours[2]])
+    r = ref["rows"]["Overall"]
+    ours = [
+        _f(ds["rmse_overall"].sel(sample=sample, estimator=e, group="displacements"))
+        for e in _cols(prim)
+    ]
+    rows.append(["Overall", r["measure"], ours[0], r["dmd"], ours[1], r["kalman"], ours[2]])
+    return Table(
+        "table4",
+        f"Table 4 - sample {sample}, RMSE per state variable ({_base_label(res)}), paper | ours",
+        [
+            "variable",
+            "Measure paper",
+            "Measure ours",
+            "DMD paper",
+            "DMD prior ours",
+            "Kalman paper",
+            f"{LABELS.get(prim, prim)} ours",
+        ],
+        rows,
+        "Normalized units. Overall = RMS of the 8 rows.",
+    )
+
+
+def _cols(prim: str) -> tuple[str, str, str]:
+    return ("measure", "dmd_prior", prim)
+
+
+# ---------------------------------------------------------------------------- claims
+def claims(inp: Inputs) -> Table:
+    """The claims C1-C11: paper value, our value, agreement (yes / partly / no / n.a.).
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs (estimation results; the paper analyses for C1-C5, C7).
+
+    Returns
+    -------
+    Table
+    """
+    res = inp.need("results", ("rmse_overall", "error_share"), "the claims table")
+    an = inp.analysis
+    prim = primary(res)
+    b = base(res)
+    rows: list[list] = []
+
+    def row(cid, claim, paper_v, ours, agree, source):
+        rows.append([cid, claim, paper_v, ours, agree, source])
+
+    na = "needs analysis.nc"
+    # C1
+    if an is not None:
+        e = an["sv_energy"].sel(dlc="DLC1").values
+        k = int(np.searchsorted(e, 0.95) + 1)
+        row(
+            "C1",
+            "95 % singular-value energy keeps 6 modes; first mode 69.8 % (DLC1 1685-1700 s)",
+            "6 modes; 69.8 %",
+            f"{k} modes; {100 * e[0]:.1f} %",
+            "yes" if k == 6 and abs(100 * e[0] - 69.8) < 5 else "no",
+            "analysis: sv_energy",
+        )
+    else:
+        row("C1", "95 % energy keeps 6 modes", "6; 69.8 %", na, "n.a.", "")
+    # C2, C3
+    if an is not None:
+        d, f = _f(an["dmd_freq_heave"].sel(dlc="DLC1")), _f(an["fft_peak"].sel(dlc="DLC1"))
+        rel = abs(d - f) / f
+        row(
+            "C2",
+            "DLC1 heave dominant frequency: DMD vs FFT, relative error < 0.3 %",
+            "DMD 0.628, FFT 0.63 rad/s",
+            f"DMD {d:.4f}, FFT {f:.4f} rad/s ({100 * rel:.3f} %)",
+            "yes" if rel < 0.003 and abs(d / 0.628 - 1) < 0.01 else "no",
+            "analysis: dmd_freq_heave, fft_peak",
+        )
+        d2, w2 = _f(an["dmd_freq_heave"].sel(dlc="DLC2")), _f(an["welch_peak"].sel(dlc="DLC2"))
+        ok = abs(w2 / 0.5984 - 1) <= 0.03 and abs(d2 / 0.6017 - 1) <= 0.03
+        near = abs(w2 / 0.5984 - 1) <= 0.06 and abs(d2 / 0.6017 - 1) <= 0.06
+        row(
+            "C3",
+            "DLC2 heave dominant frequency: Welch PSD vs DMD",
+            "Welch 0.5984, DMD 0.6017 rad/s",
+            f"Welch {w2:.4f}, DMD {d2:.4f} rad/s",
+            "yes" if ok else ("partly" if near else "no"),
+            "analysis: welch_peak, dmd_freq_heave (200-1800 s)",
+        )
+        mod = np.sqrt(an["dmd_eig_re"] ** 2 + an["dmd_eig_im"] ** 2)
+        mx = float(mod.max())
+        moved = _f(at(res, b)["stabilized_eigs"].sum()) if "stabilized_eigs" in res else np.nan
+        row(
+            "C4",
+            "all DMD eigenvalues inside the unit circle",
+            "all |lambda| < 1",
+            f"full-rank DMD max |lambda| = {mx:.5f}; W-DMD eigenvalues pulled inside: {moved:.0f}",
+            "yes" if mx < 1 else ("partly" if mx < 1.001 else "no"),
+            "analysis: dmd_eig_*; results: stabilized_eigs",
+        )
+        three = ["PtfmHeave", "PtfmSurge", "PtfmPitch"]
+        rv = float(an["rom_rel_err_value"].sel(channel=three).mean())
+        rd = float(an["rom_rel_err"].sel(channel=three).mean())
+        row(
+            "C5",
+            "rank-6 constant (A, B) reproduces DLC1 heave/surge/pitch 1685-1700 s, mean "
+            "relative error < 9 %",
+            "< 9 %",
+            f"{100 * rv:.1f} % of the value; {100 * rd:.0f} % of the motion (RMS about the mean)",
+            "yes" if rv < 0.09 and rd < 0.09 else ("partly" if rv < 0.09 else "no"),
+            "analysis: rom_rel_err_value, rom_rel_err",
+        )
+    else:
+        for cid in ("C2", "C3", "C4", "C5"):
+            row(cid, "(frequency / ROM analyses)", "", na, "n.a.", "")
+    # C6: turning-point peak error, KF vs measurement (stored series of DLC1)
+    row(*_claim_c6(res, b))
+    # C7
+    if an is not None:
+        c = an["fixed_corr"].values
+        row(
+            "C7",
+            "fixed (A, B) fails under stochastic wind/waves (heave phase lost after 1640 s)",
+            "fails (phase reversal)",
+            f"heave correlation {c[0]:.2f} (identification), {c[1]:.2f}, {c[2]:.2f} after "
+            f"{an['fixed_span'].values[2].split('-')[0]} s",
+            "yes" if c[2] < 0.5 else "no",
+            "analysis: fixed_corr",
+        )
+    else:
+        row("C7", "fixed (A, B) fails", "fails", na, "n.a.", "")
+    # C8
+    ds = at(res, b)
+    fe = ds["forecast_error"] if "forecast_error" in ds else None
+    if fe is not None and "horizon" in fe.dims:
+        med = fe.median("sample") if "sample" in fe.dims else fe
+        e2, e5 = _f(med.sel(horizon=2.0)), _f(med.sel(horizon=5.0))
+        extra = ""
+        if an is not None:
+            h = an["fc_rel_err"].sel(channel="PtfmHeave", fc_horizon=2.0)
+            extra = (
+                f"; DMD forecast after 600 steps, heave at 2 s: "
+                f"{100 * _f(h.sel(dlc='DLC1')):.0f} % (DLC1), {100 * _f(h.sel(dlc='DLC2')):.0f} "
+                "% (DLC2) of the training std"
+            )
+        row(
+            "C8",
+            "DMD short-term forecast accurate to ~5 s; error < 5 % within 2 s",
+            "< 5 % at 2 s",
+            f"free run from the posterior, median over samples: {e2:.1f} % at 2 s, {e5:.1f} % "
+            f"at 5 s{extra}",
+            "yes" if e2 < 5 else ("partly" if e2 < 15 else "no"),
+            "results: forecast_error" + ("; analysis: fc_rel_err" if an is not None else ""),
+        )
+    # C9
+    sens = sensitivity(res, "rank")
+    if len(sens) >= 2:
+        sels = [s for _, s in sens]
+        common = common_samples(res, sels, prim)
+        means = {lab: float(overall(res, s, prim).sel(sample=common).mean()) for lab, s in sens}
+        best = min(means, key=means.get)
+        text = ", ".join(f"{k}: {v:.3f}" for k, v in means.items())
+        row(
+            "C9",
+            "W-DMD + ASTKF: rank 3 diverges, rank 4 ok 80 % of the time, rank 6 best",
+            "rank 6 best; 1.0 -> 0.4 -> 0.2",
+            f"mean {LABELS.get(prim, prim)} RMSE over {len(common)} samples: {text}; best {best}",
+            "yes" if best.endswith(" 6") else "partly",
+            "results: rmse_overall along the rank points",
+        )
+    else:
+        row("C9", "rank 6 best", "rank 6", "needs a rank sweep", "n.a.", "")
+    # C10
+    k = overall(res, b, prim)
+    if k.size:
+        i = int(k.argmin())
+        dmd = overall(res, b, "dmd_prior")
+        turb = [s for s in map(str, dmd["sample"].values) if _turbulent(s)]
+        dm = dmd.sel(sample=turb) if turb else dmd
+        row(
+            "C10",
+            "over 32 samples: minimum Kalman RMSE 0.0606 (S26); DMD 0.207 +/- 0.032 (turbulent)",
+            "0.0606 (S26); 0.207 +/- 0.032",
+            f"{float(k.min()):.4f} ({str(k['sample'].values[i])}); {float(dm.mean()):.3f} +/- "
+            f"{float(dm.std()):.3f} ({len(turb)} turbulent samples)",
+            "yes" if abs(float(k.min()) / 0.0606 - 1) < 0.25 else "no",
+            "results: rmse_overall",
+        )
+    # C11
+    share = ds["error_share"].sel(estimator=prim)
+    share_d = ds["error_share"].sel(estimator="dmd_prior")
+    mean_k = share.mean("sample") if "sample" in share.dims else share
+    mean_d = share_d.mean("sample") if "sample" in share_d.dims else share_d
+    top = str(mean_k.idxmax("variable").item())
+    row(
+        "C11",
+        "TTDspFA is the largest error source",
+        "TTDspFA; 42.9 % (Kalman), 44.4 % (DMD) of Table 4's squared error",
+        f"largest: {top}; TTDspFA {100 * _f(mean_k.sel(variable='TTDspFA')):.1f} % "
+        f"({LABELS.get(prim, prim)}), {100 * _f(mean_d.sel(variable='TTDspFA')):.1f} % (DMD "
+        "prior), mean over samples",
+        "yes" if top == "TTDspFA" else "no",
+        "results: error_share",
+    )
+    return Table(
+        "claims",
+        "Claims C1-C11 of the paper: paper | ours | agreement",
+        ["#", "claim", "paper", "ours", "agrees", "from"],
+        rows,
+        "Agreement: yes = same conclusion within the stated tolerance; partly = same direction, "
+        "different size or definition; no = a different result; n.a. = input absent. C6 is "
+        "computed from the stored DLC1 series: turning points are the extrema of the true heave, "
+        "surge and pitch; the peak error is the mean |error| there.",
+    )
+
+
+def _turbulent(sample: str) -> bool:
+    from workbench.data.cases import get_case
+
+    return get_case(get_sample(sample).dlc).wind == "turbulent"
+
+
+def _claim_c6(res: xr.Dataset, b: dict) -> list:
+    from scipy.signal import find_peaks
+
+    claim = "KF (H = I, sigma = 0.5) cuts the turning-point peak error by 73.2 %; max < 0.15"
+    ds = at(res, b)
+    if "estimate" not in ds:
+        return ["C6", claim, "73.2 %; < 0.15", "no series stored", "n.a.", ""]
+    dl1 = [s for s in _samples(ds) if get_sample(s).dlc == "DLC1"]
+    for s in dl1:
+        tr = ds["truth"].sel(sample=s)
+        if not np.isfinite(tr.values).any():
+            continue
+        chans = ["PtfmHeave", "PtfmSurge", "PtfmPitch"]
+        e_m, e_k, mx = [], [], 0.0
+        for c in chans:
+            t = tr.sel(variable=c).values
+            idx = np.concatenate([find_peaks(t)[0], find_peaks(-t)[0]])
+            if idx.size == 0:
+                continue
+            m = ds["estimate"].sel(sample=s, estimator="measure", variable=c).values[idx]
+            k = ds["estimate"].sel(sample=s, estimator="kf", variable=c).values[idx]
+            e_m.append(np.abs(m - t[idx]))
+            e_k.append(np.abs(k - t[idx]))
+            mx = max(mx, float(np.abs(k - t[idx]).max()))
+        if not e_m:
+            continue
+        red = 1 - np.concatenate(e_k).mean() / np.concatenate(e_m).mean()
+        return [
+            "C6",
+            claim,
+            "73.2 %; < 0.15",
+            f"{100 * red:.1f} %; max {mx:.3f} ({s}, W-DMD KF, normalized units)",
+            "yes" if red > 0.6 and mx < 0.15 else ("partly" if red > 0.5 else "no"),
+            "results: estimate, truth (series)",
+        ]
+    return ["C6", claim, "73.2 %; < 0.15", "no DLC1 series stored", "n.a.", ""]
+
+
+# ---------------------------------------------------------------------------- beyond the paper
+def ablation(inp: Inputs) -> Table:
+    """Every estimator side by side at the base setting: mean, spread and ratio to Measure.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs.
+
+    Returns
+    -------
+    Table
+    """
+    res = inp.need("results", ("rmse_overall",), "the ablation table")
+    b = base(res)
+    rows = []
+    meas = overall(res, b, "measure")
+    for e in map(str, res["estimator"].values):
+        o = overall(res, b, e)
+        if not o.size:
+            continue
+        o16 = overall(res, b, e, group="all")
+        common = [s for s in map(str, o["sample"].values) if s in set(map(str, meas["sample"]))]
+        ratio = float((o.sel(sample=common) / meas.sel(sample=common)).mean())
+        rows.append(
+            [
+                LABELS.get(e, e),
+                int(o.size),
+                float(o.mean()),
+                float(o.std()),
+                float(o.min()),
+                float(o.max()),
+                float(o16.mean()) if o16.size else np.nan,
+                ratio,
+            ]
+        )
+    return Table(
+        "ablation",
+        f"Ablation - every estimator at {_base_label(res)} (overall RMSE, normalized)",
+        ["estimator", "samples", "mean", "std", "min", "max", "mean, 16 states", "/ Measure"],
+        rows,
+        "KF, STF (fading factor only), Sage-Husa (noise adaptation only) and ASTKF (both) share "
+        "the same W-DMD models; RTS smooths the primary filter (offline, not causal); the "
+        "physics KF uses the simulator's linearisation (a baseline the paper does not have).",
+    )
+
+
+def sensitivity_table(inp: Inputs, name: str) -> Table | None:
+    """RMSE vs one setting (rank, window, alpha, threshold) with the spread across samples.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs.
+    name : {"rank", "window", "alpha", "threshold"}
+        The setting.
+
+    Returns
+    -------
+    Table or None
+        None when the results do not vary the setting.
+    """
+    res = inp.need("results", ("rmse_overall",), f"the {name} sensitivity")
+    sens = sensitivity(res, name)
+    if len(sens) < 2:
+        return None
+    prim = primary(res)
+    common = common_samples(res, [s for _, s in sens], prim)
+    rows = []
+    for lab, s in sens:
+        k = overall(res, s, prim).sel(sample=common).values
+        d = overall(res, s, "dmd_prior").sel(sample=common).values
+        q1, med, q3 = np.percentile(k, [25, 50, 75])
+        rows.append(
+            [
+                lab,
+                s.get("point", "") if isinstance(s, dict) else "",
+                float(np.mean(d)),
+                float(np.mean(k)),
+                float(med),
+                f"{q1:.4f}-{q3:.4f}",
+                float(k.max()),
+            ]
+        )
+    return Table(
+        f"sens_{name}",
+        f"Sensitivity to the {name} ({len(common)} samples common to every setting)",
+        [
+            name,
+            "point",
+            "DMD prior mean",
+            f"{LABELS.get(prim, prim)} mean",
+            "median",
+            "interquartile",
+            "max",
+        ],
+        rows,
+        "Overall RMSE over the 8 displacement channels, normalized units; only settings that "
+        "differ from the base in this one setting enter.",
+    )
+
+
+def protocols(inp: Inputs) -> Table | None:
+    """Identification protocols side by side: truth, measurement, estimate.
+
+    Clean states (truth), noisy measurements, the filter's own estimates (bootstrap).
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs.
+
+    Returns
+    -------
+    Table or None
+        None without points of more than one protocol.
+    """
+    res = inp.need("results", ("rmse_overall",), "the protocol comparison")
+    b = base(res)
+    if not b:
+        return None
+    prim = primary(res)
+    same = {k: setting(res, b, k) for k in ("rank", "window", "model", "refresh", "alpha")}
+    sels = []
+    for proto in ("truth", "measurement", "estimate"):
+        pts = points_with(res, protocol=proto, **same)
+        if pts:
+            sels.append((proto, {"point": pts[0]}))
+    if len(sels) < 2:
+        return None
+    common = common_samples(res, [s for _, s in sels], prim)
+    rows = []
+    for proto, s in sels:
+        d = overall(res, s, "dmd_prior").sel(sample=common)
+        k = overall(res, s, prim).sel(sample=common)
+        rows.append(
+            [proto, s["point"], float(d.mean()), float(d.max()), float(k.mean()), float(k.max())]
+        )
+    return Table(
+        "protocols",
+        f"Identification protocol: what W-DMD is fitted on ({len(common)} common samples)",
+        [
+            "protocol",
+            "point",
+            "DMD prior mean",
+            "DMD prior max",
+            f"{LABELS.get(prim, prim)} mean",
+            f"{LABELS.get(prim, prim)} max",
+        ],
+        rows,
+        "truth = the clean simulated states (the paper's apparent protocol; optimistic: a real "
+        "digital twin never sees them), measurement = the noisy measurements (default), "
+        "estimate = the filter's own posterior estimates (online bootstrap).",
+    )
+
+
+def natural_periods(inp: Inputs) -> Table | None:
+    """The built-in simulator's natural periods vs their targets.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs (the paper analyses).
+
+    Returns
+    -------
+    Table or None
+        None without the analyses or for OpenFAST records.
+    """
+    an = inp.analysis
+    if an is None or "natural_period" not in an or not np.isfinite(an["natural_period"]).any():
+        return None
+    rows = []
+    for d in map(str, an["dof"].values):
+        p = _f(an["natural_period"].sel(dof=d))
+        lo, hi = _f(an["natural_target_lo"].sel(dof=d)), _f(an["natural_target_hi"].sel(dof=d))
+        rows.append(
+            [
+                d,
+                p,
+                f"{lo:.2f}-{hi:.2f}",
+                "yes" if lo <= p <= hi else "NO",
+                _f(an["natural_damping"].sel(dof=d)),
+            ]
+        )
+    return Table(
+        "natural_periods",
+        "Built-in simulator: natural periods vs targets",
+        ["DOF", "period (s)", "target (s)", "within", "damping ratio"],
+        rows,
+        "Parked linear system (no wind, rotor stopped); targets from the VolturnUS-S / "
+        "IEA-15MW definition report as in iea15_volturnus.md (tower: 0.53 Hz +/- 10 %).",
+        digits=3,
+    )
+
+
+def study_tables(inp: Inputs) -> list[Table]:
+    """The Optuna study: tuned vs default on train and held-out samples, and the best settings.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs (a study export).
+
+    Returns
+    -------
+    list of Table
+        Empty without a study.
+    """
+    st = inp.study
+    if st is None:
+        return []
+    out = []
+    summary = json.loads(st.attrs.get("summary", "{}") or "{}")
+    if "heldout_rmse" in st:
+        h = st["heldout_rmse"]
+        rows = [
+            [str(s), _f(h.sel(setting=s, split="train")), _f(h.sel(setting=s, split="test"))]
+            for s in map(str, h["setting"].values)
+        ]
+        ntr = st.sizes.get("train_sample", 0)
+        nte = st.sizes.get("test_sample", 0)
+        out.append(
+            Table(
+                "study_heldout",
+                f"Optuna study {st.attrs.get('study_name', '')}: tuned vs default",
+                ["settings", f"train ({ntr} samples)", f"held-out ({nte} samples)"],
+                rows,
+                "Mean overall RMSE of the primary filter (8 displacement channels). The study "
+                "tuned on the train samples only; the held-out samples were never seen by it.",
+            )
+        )
+    states = [str(s) for s in st["state"].values] if "state" in st else []
+    params = [str(v)[6:] for v in st.data_vars if str(v).startswith("param_")]
+    best = summary.get("best_trial")
+    if best is not None and params:
+        trow = st.sel(trial=best)
+        rows = [[p, str(trow[f"param_{p}"].values)] for p in params]
+        out.append(
+            Table(
+                "study_best",
+                f"Best trial {best} of {len(states)} ({states.count('COMPLETE')} complete, "
+                f"{states.count('PRUNED')} pruned)",
+                ["parameter", "value"],
+                rows,
+                f"Ready to use: `python -m workbench {summary.get('best_overrides', '')}`",
+            )
+        )
+    return out
+
+
+def provenance(inp: Inputs) -> list[Table]:
+    """Where every number comes from: input files, per-setting runs (commit, hash, data).
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs.
+
+    Returns
+    -------
+    list of Table
+    """
+    rows = []
+    for kind, path in inp.paths.items():
+        ds = getattr(inp, kind)
+        commit = ds.attrs.get("provenance_git_commit", ds.attrs.get("git_commit", ""))
+        rows.append(
+            [
+                kind,
+                str(path),
+                str(ds.attrs.get("source", "")),
+                str(ds.attrs.get("generator_version", "")),
+                str(commit)[:10],
+                str(ds.attrs.get("combined_at", ds.attrs.get("exported_at", ""))),
+            ]
+        )
+    files = Table(
+        "provenance_inputs",
+        "Inputs of this report",
+        ["input", "file", "data source", "generator", "commit", "written"],
+        rows,
+        "The built-in simulator is a reduced-physics approximation of OpenFAST "
+        "(workbench.data.simulate); OpenFAST inputs name their files in data source.",
+    )
+    out = [files]
+    res = inp.results
+    if "point" in res.dims and "run_hash" in res:
+        prow = []
+        for p in map(str, res["point"].values):
+            s = {"point": p}
+            g = res["run_git_dirty"].sel(point=p).values if "run_git_dirty" in res else ""
+            prow.append(
+                [
+                    p,
+                    setting(res, s, "status"),
+                    int(np.isfinite(overall(res, s, "measure")).sum()),
+                    setting(res, s, "protocol"),
+                    setting(res, s, "model"),
+                    setting(res, s, "rank"),
+                    setting(res, s, "window"),
+                    setting(res, s, "alpha"),
+                    setting(res, s, "refresh"),
+                    setting(res, s, "data"),
+                    setting(res, s, "git_commit")[:10] + (" (dirty)" if str(g) == "True" else ""),
+                    setting(res, s, "hash")[:12],
+                    setting(res, s, "dir"),
+                ]
+            )
+        out.append(
+            Table(
+                "provenance_points",
+                "Runs behind every number (one per point of the sweep)",
+                [
+                    "point",
+                    "status",
+                    "samples",
+                    "protocol",
+                    "model",
+                    "rank",
+                    "window",
+                    "alpha",
+                    "refresh",
+                    "data",
+                    "commit",
+                    "job hash",
+                    "job directory",
+                ],
+                prow,
+                "Each job's resolved configuration is stored in results.nc (run_config) and in "
+                "its run.json; `python -m workbench.runs show <sweep>/<n>` prints it.",
+            )
+        )
+    return out
