@@ -30,8 +30,9 @@ Contents (dimension ``dlc`` = DLC1, DLC2 where both are analysed):
 * ``A(row, col)``, ``B(row, input)`` of the rank-r DMDc of DLC1 over the ROM window (Fig. 10).
 * ``rom_truth``/``rom_pred(t_rom, channel)``, ``rom_rel_err(channel)`` (error relative to the
   channel's variation) and ``rom_rel_err_value(channel)`` (relative to its value) (Fig. 11; C5).
-* ``fc_truth``/``fc_pred(dlc, fc_step, channel)``, ``fc_rel_err(dlc, fc_horizon)`` (Figs. 12,
-  17; C8).
+* ``fc_truth``/``fc_pred(dlc, fc_step, channel)``: rank-r DMD of the first 600 snapshots,
+  reconstructed over them and forecast from the last; ``fc_rel_err(dlc, fc_horizon, channel)``
+  (Figs. 12, 17; C8).
 * ``fixed_truth``/``fixed_pred(t_fixed, channel)``, ``fixed_corr(fixed_span)`` (Fig. 16; C7).
 * ``natural_period``/``natural_target_lo``/``natural_target_hi``/``natural_damping(dof)``
   (built-in simulator only; NaN for OpenFAST records).
@@ -83,8 +84,9 @@ class AnalysisConfig:
         First sample of the forecast training windows (Figs. 12, 17).
     forecast_train, forecast_steps : int
         Training snapshots (600) and predicted steps after them (900).
-    forecast_rank : float
-        DMD truncation of the forecasts (energy fraction or integer rank).
+    forecast_rank : int or float, optional
+        DMD truncation of the forecasts (integer rank or energy fraction; default ``rank``,
+        the paper's 6).
     fixed_start : float
         Start of the fixed-(A, B) identification window (Fig. 16), identified on
         ``forecast_train`` steps and run to ``fixed_end``.
@@ -107,7 +109,7 @@ class AnalysisConfig:
     forecast_start: float = 1600.0
     forecast_train: int = 600
     forecast_steps: int = 900
-    forecast_rank: float = 0.95
+    forecast_rank: float | None = None
     fixed_start: float = 1600.0
     fixed_end: float = 1700.0
     fixed_split: float = 1640.0
@@ -159,6 +161,40 @@ def _rel_rms(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """RMS(pred - truth) / RMS(truth - mean(truth)) per column (relative error)."""
     den = np.sqrt(np.mean((truth - truth.mean(axis=0)) ** 2, axis=0))
     return np.sqrt(np.mean((pred - truth) ** 2, axis=0)) / np.where(den > 0, den, np.nan)
+
+
+def _dmd_forecast(phi: np.ndarray, lam: np.ndarray, z: np.ndarray, steps: int) -> np.ndarray:
+    """DMD reconstruction of the training snapshots and forecast from the last of them.
+
+    Parameters
+    ----------
+    phi : numpy.ndarray
+        (n, r) DMD modes.
+    lam : numpy.ndarray
+        (r,) eigenvalues.
+    z : numpy.ndarray
+        (n, N) training snapshots.
+    steps : int
+        Steps forecast after the last training snapshot.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, N + steps): columns < N the reconstruction with optimal amplitudes (least squares
+        over all N snapshots, Jovanovic et al. 2014), columns >= N the forecast
+        x_(N-1+k) = Re Phi Lambda^k Phi^+ x_(N-1) from the last training snapshot (what a
+        digital twin can do online).
+    """
+    n_tr = z.shape[1]
+    vand = lam[:, None] ** np.arange(n_tr)[None]
+    p = (phi.conj().T @ phi) * np.conj(vand @ vand.conj().T)
+    q = np.conj(np.diag(vand @ z.conj().T @ phi))
+    b = np.linalg.lstsq(p, q, rcond=None)[0]
+    recon = np.real(phi @ (b[:, None] * vand))
+    b_last = np.linalg.lstsq(phi, z[:, -1].astype(complex), rcond=None)[0]
+    k = np.arange(1, steps + 1)
+    fc = np.real(phi @ (b_last[:, None] * lam[:, None] ** k[None]))
+    return np.hstack([recon, fc])
 
 
 def _corr(a: np.ndarray, b: np.ndarray) -> float:
@@ -346,8 +382,8 @@ def paper_analysis(config: AnalysisConfig | None = None, source=None) -> xr.Data
         win = _span(recs[d], t0, t0 + (n_tr + n_pr) * DT)
         x_phys = state_matrix(win, "truth")
         z, mean, std = _zscore(x_phys[:n_tr])
-        res = fit_dmd(z, DT, rank=cfg.forecast_rank)
-        pred = res.predict(n_tr + n_pr).T * std + mean
+        res = fit_dmd(z, DT, rank=cfg.forecast_rank or cfg.rank)
+        pred = _dmd_forecast(res.modes, res.eigs, z, n_pr).T * std + mean
         fc_t.append(x_phys[:, idx])
         fc_p.append(pred[:, idx])
         scale = x_phys[:n_tr, idx].std(axis=0)
@@ -364,7 +400,8 @@ def paper_analysis(config: AnalysisConfig | None = None, source=None) -> xr.Data
         ("dlc", "fc_step", "channel"),
         np.array(fc_p),
         "",
-        f"DMD reconstruction (steps < {n_tr}) and forecast",
+        f"DMD reconstruction (steps < {n_tr}, optimal amplitudes) and forecast from the last "
+        "training snapshot",
     )
     out["fc_rel_err"] = (
         ("dlc", "fc_horizon", "channel"),

@@ -202,6 +202,12 @@ def _add(doc: Document, skipped: list, what: str, make: Callable) -> None:
         doc.add(t)
 
 
+def _protocol(res, b: dict) -> str:
+    from workbench.report.select import setting
+
+    return (setting(res, b, "protocol") if b else "") or str(res.attrs.get("protocol", "?"))
+
+
 def _intro(inp: Inputs, src: str) -> str:
     res = inp.results
     b = base(res)
@@ -218,7 +224,7 @@ def _intro(inp: Inputs, src: str) -> str:
         approx
         + f"Estimation results: {n} samples, primary filter {primary(res)}, base setting "
         + (f"point `{b['point']}`" if b else "as stored")
-        + f", protocol {res.attrs.get('protocol', '?')}. Everything below is drawn from the "
+        + f", protocol {_protocol(res, b)}. Everything below is drawn from the "
         "stored netCDF results named under Provenance; nothing was simulated or estimated "
         f"for the report. Regenerate: `{PAPER_COMMAND}` then `python -m workbench.report "
         "<sweep dir> --out reports/NAME`."

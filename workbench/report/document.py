@@ -85,7 +85,15 @@ class Document:
     blocks: list = field(default_factory=list)
 
     def h(self, level: int, text: str) -> None:
-        """Add a heading of ``level`` (2 = section)."""
+        """Add a heading.
+
+        Parameters
+        ----------
+        level : int
+            2 = section, 3 = subsection.
+        text : str
+            The heading.
+        """
         self.blocks.append(("h", level, text))
 
     def p(self, text: str) -> None:
@@ -140,7 +148,7 @@ class Document:
                 )
                 head = "".join(f"<th>{_inline(c)}</th>" for c in b.columns)
                 body.append(
-                    f'<table id="{b.name}"><caption>{_inline(b.caption)}</caption>'
+                    f'<table id="t-{b.name}"><caption>{_inline(b.caption)}</caption>'
                     f"<thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>"
                 )
                 if b.notes:
@@ -148,7 +156,7 @@ class Document:
             elif isinstance(b, Figure):
                 data = base64.b64encode(Path(b.path).read_bytes()).decode("ascii")
                 body.append(
-                    f'<figure id="{b.name}"><img alt="{html.escape(b.name)}" '
+                    f'<figure id="f-{b.name}"><img alt="{html.escape(b.name)}" '
                     f'src="data:image/png;base64,{data}"/>'
                     f"<figcaption>{_inline(b.caption)}</figcaption></figure>"
                 )

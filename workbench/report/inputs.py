@@ -2,7 +2,8 @@
 
 ``python -m workbench.report RESULTS...`` accepts any mix of
 
-* a sweep directory (its ``results.nc`` and, if present, ``analysis.nc``);
+* a sweep directory (its ``results.nc`` and, if present, ``analysis.nc``), or the folder of
+  a sweep name (``experiments/sweeps/paper``: its newest collected launch);
 * a combined ``results.nc`` or a single job's ``result.nc`` (estimation results: they hold
   ``rmse_overall``);
 * a paper analysis (``analysis.nc`` or the ``result.nc`` of a ``job=analysis`` job:
@@ -91,8 +92,9 @@ HOW = {
 
 
 def _open(path: Path) -> xr.Dataset:
+    """Open lazily (a paper sweep's results.nc is ~0.8 GB, mostly masked series)."""
     try:
-        return xr.load_dataset(path)
+        return xr.open_dataset(path)
     except (OSError, ValueError, RuntimeError, KeyError):
         raise DataError(f"{str(path)!r} is not a readable netCDF file.") from None
 
@@ -136,9 +138,14 @@ def expand(arg: str | Path) -> list[Path]:
     if p.is_file():
         return [p]
     found = [p / n for n in ("results.nc", "analysis.nc", "trials.nc") if (p / n).exists()]
-    found += sorted(p.glob("analysis_*.nc"))
+    several = sorted(p.glob("analysis_*.nc"))  # several analysis jobs: pass one explicitly
+    found += several if len(several) == 1 else []
     if not found and (p / "result.nc").exists():
         found = [p / "result.nc"]
+    if not found:  # a sweep name's folder: its newest launch that was collected
+        launches = sorted(d for d in p.iterdir() if d.is_dir() and (d / "results.nc").exists())
+        if launches:
+            return expand(launches[-1])
     if not found:
         raise DataError(
             f"{str(p)!r} holds no results.nc, analysis.nc, trials.nc or result.nc; "

@@ -58,13 +58,33 @@ def base_point(results: xr.Dataset) -> str | None:
 
 
 def at(results: xr.Dataset, sel: dict | None) -> xr.Dataset:
-    """The results at a selector (``{}`` or None: as they are, other swept dims at index 0)."""
+    """The results at a selector, other swept dimensions at their first value.
+
+    Parameters
+    ----------
+    results : xarray.Dataset
+        Estimation results.
+    sel : dict or None
+        Selector (``{}`` or None: the results as they are).
+
+    Returns
+    -------
+    xarray.Dataset
+    """
     ds = results.sel(sel) if sel else results
-    extra = [d for d in ds.dims if d not in _DATA_DIMS]
+    extra = [d for d in swept_dims(results) if d in ds.dims]
     return ds.isel({d: 0 for d in extra}) if extra else ds
 
 
-_DATA_DIMS = {"sample", "estimator", "variable", "group", "horizon", "step"}
+def swept_dims(results: xr.Dataset) -> list[str]:
+    """The swept dimensions of combined results (``swept_dims`` attribute; ``point``)."""
+    import json
+
+    try:
+        dims = list(json.loads(results.attrs.get("swept_dims", "[]")))
+    except ValueError:
+        dims = []
+    return [d for d in dims if d in results.dims]
 
 
 def base(results: xr.Dataset) -> dict:
@@ -74,7 +94,22 @@ def base(results: xr.Dataset) -> dict:
 
 
 def setting(results: xr.Dataset, sel: dict, name: str) -> str:
-    """A ``run_<name>`` setting of the results at a selector ('' if not recorded)."""
+    """A ``run_<name>`` setting of the results at a selector.
+
+    Parameters
+    ----------
+    results : xarray.Dataset
+        Estimation results (combined: with ``run_*`` variables).
+    sel : dict
+        Selector.
+    name : str
+        Setting name (``rank``, ``protocol``, ``git_commit``, ...).
+
+    Returns
+    -------
+    str
+        '' if not recorded.
+    """
     var = f"run_{name}"
     if var not in results:
         return ""
@@ -179,7 +214,21 @@ def overall(
 
 
 def common_samples(results: xr.Dataset, sels: list[dict], estimator: str) -> list[str]:
-    """Samples with a finite overall RMSE of ``estimator`` at every selector (matrix order)."""
+    """Samples with a finite overall RMSE of ``estimator`` at every selector (matrix order).
+
+    Parameters
+    ----------
+    results : xarray.Dataset
+        Estimation results.
+    sels : list of dict
+        Selectors.
+    estimator : str
+        Estimator name.
+
+    Returns
+    -------
+    list of str
+    """
     sets = [set(map(str, overall(results, s, estimator)["sample"].values)) for s in sels]
     if not sets:
         return []

@@ -446,29 +446,37 @@ def claims(inp: Inputs) -> Table:
         )
     else:
         row("C7", "fixed (A, B) fails", "fails", na, "n.a.", "")
-    # C8
+    # C8: the DMD forecasts of Figs. 12 and 17 (analysis) and the posterior free runs (results)
     ds = at(res, b)
     fe = ds["forecast_error"] if "forecast_error" in ds else None
+    post = ""
     if fe is not None and "horizon" in fe.dims:
         med = fe.median("sample") if "sample" in fe.dims else fe
         e2, e5 = _f(med.sel(horizon=2.0)), _f(med.sel(horizon=5.0))
-        extra = ""
-        if an is not None:
-            h = an["fc_rel_err"].sel(channel="PtfmHeave", fc_horizon=2.0)
-            extra = (
-                f"; DMD forecast after 600 steps, heave at 2 s: "
-                f"{100 * _f(h.sel(dlc='DLC1')):.0f} % (DLC1), {100 * _f(h.sel(dlc='DLC2')):.0f} "
-                "% (DLC2) of the training std"
-            )
+        post = (
+            f"free runs of the W-DMD model from the {LABELS.get(prim, prim)} posterior, median "
+            f"over samples: {e2:.0f} % at 2 s, {e5:.0f} % at 5 s"
+        )
+    if an is not None:
+        h = an["fc_rel_err"].sel(channel="PtfmHeave", fc_horizon=2.0)
+        h5 = an["fc_rel_err"].sel(channel="PtfmHeave", fc_horizon=5.0)
+        e = {str(d): 100 * _f(h.sel(dlc=d)) for d in h["dlc"].values}
+        e5_ = {str(d): 100 * _f(h5.sel(dlc=d)) for d in h5["dlc"].values}
+        ours = "DMD forecast after 600 steps, heave RMS error / training std: " + ", ".join(
+            f"{d} {e[d]:.0f} % (2 s), {e5_[d]:.0f} % (5 s)" for d in e
+        )
+        agree = "yes" if max(e.values()) < 5 else ("partly" if min(e.values()) < 5 else "no")
         row(
             "C8",
             "DMD short-term forecast accurate to ~5 s; error < 5 % within 2 s",
             "< 5 % at 2 s",
-            f"free run from the posterior, median over samples: {e2:.1f} % at 2 s, {e5:.1f} % "
-            f"at 5 s{extra}",
-            "yes" if e2 < 5 else ("partly" if e2 < 15 else "no"),
-            "results: forecast_error" + ("; analysis: fc_rel_err" if an is not None else ""),
+            ours + (f"; {post}" if post else ""),
+            agree,
+            "analysis: fc_rel_err" + ("; results: forecast_error" if post else ""),
         )
+    elif post:
+        agree = "yes" if e2 < 5 else ("partly" if e2 < 15 else "no")
+        row("C8", "DMD forecast error < 5 % within 2 s", "< 5 % at 2 s", post, agree, "results")
     # C9
     sens = sensitivity(res, "rank")
     if len(sens) >= 2:
@@ -482,7 +490,7 @@ def claims(inp: Inputs) -> Table:
             "W-DMD + ASTKF: rank 3 diverges, rank 4 ok 80 % of the time, rank 6 best",
             "rank 6 best; 1.0 -> 0.4 -> 0.2",
             f"mean {LABELS.get(prim, prim)} RMSE over {len(common)} samples: {text}; best {best}",
-            "yes" if best.endswith(" 6") else "partly",
+            _c9_agreement(means),
             "results: rmse_overall along the rank points",
         )
     else:
@@ -490,7 +498,7 @@ def claims(inp: Inputs) -> Table:
     # C10
     k = overall(res, b, prim)
     if k.size:
-        i = int(k.argmin())
+        i = int(np.argmin(k.values))
         dmd = overall(res, b, "dmd_prior")
         turb = [s for s in map(str, dmd["sample"].values) if _turbulent(s)]
         dm = dmd.sel(sample=turb) if turb else dmd
@@ -529,6 +537,15 @@ def claims(inp: Inputs) -> Table:
         "computed from the stored DLC1 series: turning points are the extrema of the true heave, "
         "surge and pitch; the peak error is the mean |error| there.",
     )
+
+
+def _c9_agreement(means: dict[str, float]) -> str:
+    """yes: rank 6 best and rank 3 clearly worse (> 10 %); partly: rank 6 best; else no."""
+    best = min(means, key=means.get)
+    r3 = next((v for k, v in means.items() if k.endswith(" 3")), None)
+    if best.endswith(" 6"):
+        return "yes" if r3 is not None and r3 > 1.1 * means[best] else "partly"
+    return "no"
 
 
 def _turbulent(sample: str) -> bool:
@@ -597,7 +614,8 @@ def ablation(inp: Inputs) -> Table:
         if not o.size:
             continue
         o16 = overall(res, b, e, group="all")
-        common = [s for s in map(str, o["sample"].values) if s in set(map(str, meas["sample"]))]
+        have = {str(v) for v in meas["sample"].values}
+        common = [s for s in map(str, o["sample"].values) if s in have]
         ratio = float((o.sel(sample=common) / meas.sel(sample=common)).mean())
         rows.append(
             [
@@ -841,14 +859,23 @@ def provenance(inp: Inputs) -> list[Table]:
     rows = []
     for kind, path in inp.paths.items():
         ds = getattr(inp, kind)
-        commit = ds.attrs.get("provenance_git_commit", ds.attrs.get("git_commit", ""))
+        commit = str(ds.attrs.get("provenance_git_commit", ds.attrs.get("git_commit", "")))[:10]
+        if not commit and "run_git_commit" in ds:
+            commit = ",".join(sorted({str(v)[:10] for v in np.ravel(ds["run_git_commit"].values)}))
+        dirty = ds.attrs.get("provenance_git_dirty", ds.attrs.get("git_dirty", ""))
+        if "run_git_dirty" in ds:
+            dirty = (
+                "True" if "True" in {str(v) for v in np.ravel(ds["run_git_dirty"].values)} else ""
+            )
+        if str(dirty) == "True":
+            commit = f"{commit} (uncommitted changes)"
         rows.append(
             [
                 kind,
                 str(path),
                 str(ds.attrs.get("source", "")),
                 str(ds.attrs.get("generator_version", "")),
-                str(commit)[:10],
+                str(commit),
                 str(ds.attrs.get("combined_at", ds.attrs.get("exported_at", ""))),
             ]
         )
