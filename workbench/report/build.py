@@ -179,6 +179,14 @@ def _document(inp: Inputs, out: Path, title, say) -> tuple[Document, list[dict]]
     # ------------------------------------------------------------ provenance
     doc.h(2, "Provenance")
     _add(doc, skipped, "provenance", lambda: T.provenance(inp))
+    configs = T.configurations(inp)
+    if configs:
+        doc.p(
+            "The resolved configuration of every job behind the numbers (as stored in the "
+            "inputs: results.nc `run_config`, the analysis' `provenance_config_yaml`):"
+        )
+        for label, text in configs:
+            doc.details(label, text)
     if skipped:
         doc.h(2, "Not in this report")
         doc.add(

@@ -100,6 +100,18 @@ class Document:
         """Add a paragraph (Markdown inline syntax: ``code``, **bold**)."""
         self.blocks.append(("p", text))
 
+    def details(self, summary: str, text: str) -> None:
+        """Add a collapsed pre-formatted block (a configuration, a log).
+
+        Parameters
+        ----------
+        summary : str
+            The line shown when collapsed.
+        text : str
+            The pre-formatted content.
+        """
+        self.blocks.append(("details", summary, text))
+
     def add(self, item: Table | Figure) -> None:
         """Add a table or a figure."""
         self.blocks.append(item)
@@ -132,6 +144,9 @@ class Document:
                 out += [f"![{b.name}]({rel.as_posix()})", "", f"*{b.caption}*", ""]
             elif b[0] == "h":
                 out += ["#" * b[1] + " " + b[2], ""]
+            elif b[0] == "details":
+                out += [f"<details><summary>{html.escape(b[1])}</summary>", "", "```yaml"]
+                out += [b[2].rstrip(), "```", "", "</details>", ""]
             else:
                 out += [b[1], ""]
         return "\n".join(out).rstrip() + "\n"
@@ -165,6 +180,11 @@ class Document:
                 if b[1] == 2:
                     toc.append(f'<li><a href="#{anchor}">{html.escape(b[2])}</a></li>')
                 body.append(f'<h{b[1]} id="{anchor}">{_inline(b[2])}</h{b[1]}>')
+            elif b[0] == "details":
+                body.append(
+                    f"<details><summary>{html.escape(b[1])}</summary>"
+                    f"<pre>{html.escape(b[2])}</pre></details>"
+                )
             else:
                 body.append(f"<p>{_inline(b[1])}</p>")
         nav = f"<nav><ol>{''.join(toc)}</ol></nav>" if toc else ""

@@ -508,7 +508,9 @@ def claims(inp: Inputs) -> Table:
             "0.0606 (S26); 0.207 +/- 0.032",
             f"{float(k.min()):.4f} ({str(k['sample'].values[i])}); {float(dm.mean()):.3f} +/- "
             f"{float(dm.std()):.3f} ({len(turb)} turbulent samples)",
-            "yes" if abs(float(k.min()) / 0.0606 - 1) < 0.25 else "no",
+            _agree(
+                abs(float(k.min()) / 0.0606 - 1) < 0.25, abs(float(dm.mean()) / 0.207 - 1) < 0.1
+            ),
             "results: rmse_overall",
         )
     # C11
@@ -539,8 +541,13 @@ def claims(inp: Inputs) -> Table:
     )
 
 
+def _agree(*parts: bool) -> str:
+    """Agreement: "yes" when every part agrees, "partly" when some do, "no" otherwise."""
+    return "yes" if all(parts) else ("partly" if any(parts) else "no")
+
+
 def _c9_agreement(means: dict[str, float]) -> str:
-    """yes: rank 6 best and rank 3 clearly worse (> 10 %); partly: rank 6 best; else no."""
+    """C9: yes if rank 6 is best and rank 3 clearly worse (> 10 %), partly if rank 6 is best."""
     best = min(means, key=means.get)
     r3 = next((v for k, v in means.items() if k.endswith(" 3")), None)
     if best.endswith(" 6"):
@@ -936,3 +943,36 @@ def provenance(inp: Inputs) -> list[Table]:
             )
         )
     return out
+
+
+def configurations(inp: Inputs) -> list[tuple[str, str]]:
+    """The resolved configuration (YAML) of every job behind the report's numbers.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs.
+
+    Returns
+    -------
+    list of (str, str)
+        (label, YAML) per point of the sweep (or per job), then the analysis job.
+    """
+    out = []
+    res = inp.results
+    if "run_config" in res:
+        cfg = res["run_config"]
+        keep = [d for d in cfg.dims if d != "sample"]
+        cfg = cfg.isel({d: 0 for d in cfg.dims if d == "sample"})
+        if keep:
+            stacked = cfg.stack(_job=keep)
+            for i in range(stacked.sizes["_job"]):
+                one = stacked.isel(_job=i)
+                label = ", ".join(f"{d} = {one[d].item()}" for d in keep)
+                out.append((f"results: {label}", str(one.item())))
+        else:
+            out.append(("results", str(cfg.item())))
+    an = inp.analysis
+    if an is not None and an.attrs.get("provenance_config_yaml"):
+        out.append(("analysis (job=analysis)", str(an.attrs["provenance_config_yaml"])))
+    return [(k, v) for k, v in out if v.strip()]
