@@ -948,7 +948,12 @@ def save_plots(study, folder: Path, names) -> dict[str, Path]:
         "importances": lambda: vm.plot_param_importances(
             study, target=target, target_name=names[0]
         ),
-        "parallel": lambda: vm.plot_parallel_coordinate(study, target=target, target_name=names[0]),
+        "parallel": lambda: vm.plot_parallel_coordinate(  # the 5 most important: readable
+            study,
+            params=_top_params(study, 5, numeric_only=False),
+            target=target,
+            target_name=names[0],
+        ),
         "contour": lambda: vm.plot_contour(
             study, params=_top_params(study, 2), target=target, target_name=names[0]
         ),
@@ -966,6 +971,11 @@ def save_plots(study, folder: Path, names) -> dict[str, Path]:
                 log.warning(f"plot {name} skipped: {exc}")
                 continue
             fig = ax.figure if hasattr(ax, "figure") else np.asarray(ax).ravel()[0].figure
+            if name == "intermediate" and len(study.trials) > 12 and ax.get_legend():
+                ax.get_legend().remove()  # one entry per trial: unreadable beyond a dozen
+                ax.set_title(f"Intermediate values of {len(study.trials)} trials (pruning)")
+                ax.set_xlabel("training samples evaluated")
+                ax.set_ylabel("mean overall RMSE so far (normalized)")
             fig.set_size_inches(9, 6) if name != "contour" else fig.set_size_inches(8, 7)
             fig.tight_layout()
             path = folder / f"{name}.png"
@@ -975,8 +985,8 @@ def save_plots(study, folder: Path, names) -> dict[str, Path]:
     return out
 
 
-def _top_params(study, k: int) -> list[str]:
-    """The ``k`` most important numeric parameters (fANOVA; for the contour plot)."""
+def _top_params(study, k: int, numeric_only: bool = True) -> list[str]:
+    """The ``k`` most important (numeric) parameters (fANOVA; contour and parallel plots)."""
     import optuna
 
     numeric = {
@@ -990,6 +1000,8 @@ def _top_params(study, k: int) -> list[str]:
         ranked = list(optuna.importance.get_param_importances(study, target=target))
     except (ValueError, RuntimeError):
         ranked = sorted(numeric)
+    if not numeric_only:
+        return ranked[:k]
     return [n for n in ranked if n in numeric][:k]
 
 

@@ -9,6 +9,7 @@ place at the end, so an interrupted build never leaves a half-written report.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import tempfile
 import time
@@ -86,6 +87,9 @@ def build_report(
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private; the report is for sharing
     try:
         (tmp / "figures").mkdir()
         doc, skipped = _document(inp, tmp, title, say)
