@@ -876,11 +876,18 @@ def provenance(inp: Inputs) -> list[Table]:
             )
         if str(dirty) == "True":
             commit = f"{commit} (uncommitted changes)"
+        source = str(ds.attrs.get("source", ""))
+        if not source and ds.attrs.get("config_yaml"):  # a study export: its base config
+            import yaml
+
+            source = str(
+                (yaml.safe_load(ds.attrs["config_yaml"]) or {}).get("data", {}).get("source", "")
+            )
         rows.append(
             [
                 kind,
                 str(path),
-                str(ds.attrs.get("source", "")),
+                source,
                 str(ds.attrs.get("generator_version", "")),
                 str(commit),
                 str(ds.attrs.get("combined_at", ds.attrs.get("exported_at", ""))),
