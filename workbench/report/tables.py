@@ -363,8 +363,12 @@ def claims(inp: Inputs) -> Table:
     b = base(res)
     rows: list[list] = []
 
-    def row(cid, claim, paper_v, ours, agree, source):
-        rows.append([cid, claim, paper_v, ours, agree, source])
+    ref = paper()["claims"]
+    v = {cid: c["values"] for cid, c in ref.items()}
+
+    def row(cid, _claim, _paper, ours, agree, source):  # claim and paper text from paper.json
+        c = ref[cid]
+        rows.append([cid, f"{c['claim']} ({c['where']})", c["paper"], ours, agree, source])
 
     na = "needs analysis.nc"
     # C1
@@ -376,7 +380,9 @@ def claims(inp: Inputs) -> Table:
             "95 % singular-value energy keeps 6 modes; first mode 69.8 % (DLC1 1685-1700 s)",
             "6 modes; 69.8 %",
             f"{k} modes; {100 * e[0]:.1f} %",
-            "yes" if k == 6 and abs(100 * e[0] - 69.8) < 5 else "no",
+            "yes"
+            if k == v["C1"]["modes"] and abs(100 * e[0] - v["C1"]["first_mode_pct"]) < 5
+            else "no",
             "analysis: sv_energy",
         )
     else:
@@ -390,12 +396,12 @@ def claims(inp: Inputs) -> Table:
             "DLC1 heave dominant frequency: DMD vs FFT, relative error < 0.3 %",
             "DMD 0.628, FFT 0.63 rad/s",
             f"DMD {d:.4f}, FFT {f:.4f} rad/s ({100 * rel:.3f} %)",
-            "yes" if rel < 0.003 and abs(d / 0.628 - 1) < 0.01 else "no",
+            "yes" if rel < v["C2"]["rel_err_max"] and abs(d / v["C2"]["dmd"] - 1) < 0.01 else "no",
             "analysis: dmd_freq_heave, fft_peak",
         )
         d2, w2 = _f(an["dmd_freq_heave"].sel(dlc="DLC2")), _f(an["welch_peak"].sel(dlc="DLC2"))
-        ok = abs(w2 / 0.5984 - 1) <= 0.03 and abs(d2 / 0.6017 - 1) <= 0.03
-        near = abs(w2 / 0.5984 - 1) <= 0.06 and abs(d2 / 0.6017 - 1) <= 0.06
+        dw, dd = abs(w2 / v["C3"]["welch"] - 1), abs(d2 / v["C3"]["dmd"] - 1)
+        ok, near = max(dw, dd) <= 0.03, max(dw, dd) <= 0.06
         row(
             "C3",
             "DLC2 heave dominant frequency: Welch PSD vs DMD",
@@ -412,7 +418,7 @@ def claims(inp: Inputs) -> Table:
             "all DMD eigenvalues inside the unit circle",
             "all |lambda| < 1",
             f"full-rank DMD max |lambda| = {mx:.5f}; W-DMD eigenvalues pulled inside: {moved:.0f}",
-            "yes" if mx < 1 else ("partly" if mx < 1.001 else "no"),
+            "yes" if mx < v["C4"]["max_modulus"] else ("partly" if mx < 1.001 else "no"),
             "analysis: dmd_eig_*; results: stabilized_eigs",
         )
         three = ["PtfmHeave", "PtfmSurge", "PtfmPitch"]
@@ -424,14 +430,14 @@ def claims(inp: Inputs) -> Table:
             "relative error < 9 %",
             "< 9 %",
             f"{100 * rv:.1f} % of the value; {100 * rd:.0f} % of the motion (RMS about the mean)",
-            "yes" if rv < 0.09 and rd < 0.09 else ("partly" if rv < 0.09 else "no"),
+            _c5_agreement(rv, rd, v["C5"]["rel_err_max"]),
             "analysis: rom_rel_err_value, rom_rel_err",
         )
     else:
         for cid in ("C2", "C3", "C4", "C5"):
             row(cid, "(frequency / ROM analyses)", "", na, "n.a.", "")
     # C6: turning-point peak error, KF vs measurement (stored series of DLC1)
-    row(*_claim_c6(res, b))
+    row(*_claim_c6(res, b, v["C6"]))
     # C7
     if an is not None:
         c = an["fixed_corr"].values
@@ -465,7 +471,8 @@ def claims(inp: Inputs) -> Table:
         ours = "DMD forecast after 600 steps, heave RMS error / training std: " + ", ".join(
             f"{d} {e[d]:.0f} % (2 s), {e5_[d]:.0f} % (5 s)" for d in e
         )
-        agree = "yes" if max(e.values()) < 5 else ("partly" if min(e.values()) < 5 else "no")
+        lim = v["C8"]["err_pct_2s"]
+        agree = "yes" if max(e.values()) < lim else ("partly" if min(e.values()) < lim else "no")
         row(
             "C8",
             "DMD short-term forecast accurate to ~5 s; error < 5 % within 2 s",
@@ -475,7 +482,7 @@ def claims(inp: Inputs) -> Table:
             "analysis: fc_rel_err" + ("; results: forecast_error" if post else ""),
         )
     elif post:
-        agree = "yes" if e2 < 5 else ("partly" if e2 < 15 else "no")
+        agree = "yes" if e2 < v["C8"]["err_pct_2s"] else ("partly" if e2 < 15 else "no")
         row("C8", "DMD forecast error < 5 % within 2 s", "< 5 % at 2 s", post, agree, "results")
     # C9
     sens = sensitivity(res, "rank")
@@ -509,7 +516,8 @@ def claims(inp: Inputs) -> Table:
             f"{float(k.min()):.4f} ({str(k['sample'].values[i])}); {float(dm.mean()):.3f} +/- "
             f"{float(dm.std()):.3f} ({len(turb)} turbulent samples)",
             _agree(
-                abs(float(k.min()) / 0.0606 - 1) < 0.25, abs(float(dm.mean()) / 0.207 - 1) < 0.1
+                abs(float(k.min()) / v["C10"]["min_kalman"] - 1) < 0.25,
+                abs(float(dm.mean()) / v["C10"]["dmd_turbulent_mean"] - 1) < 0.1,
             ),
             "results: rmse_overall",
         )
@@ -526,7 +534,7 @@ def claims(inp: Inputs) -> Table:
         f"largest: {top}; TTDspFA {100 * _f(mean_k.sel(variable='TTDspFA')):.1f} % "
         f"({LABELS.get(prim, prim)}), {100 * _f(mean_d.sel(variable='TTDspFA')):.1f} % (DMD "
         "prior), mean over samples",
-        "yes" if top == "TTDspFA" else "no",
+        "yes" if top == v["C11"]["variable"] else "no",
         "results: error_share",
     )
     return Table(
@@ -539,6 +547,13 @@ def claims(inp: Inputs) -> Table:
         "computed from the stored DLC1 series: turning points are the extrema of the true heave, "
         "surge and pitch; the peak error is the mean |error| there.",
     )
+
+
+def _c5_agreement(rel_value: float, rel_motion: float, limit: float) -> str:
+    """C5: yes if both relative errors are below the limit, partly if the value-relative is."""
+    if rel_value < limit and rel_motion < limit:
+        return "yes"
+    return "partly" if rel_value < limit else "no"
 
 
 def _agree(*parts: bool) -> str:
@@ -561,7 +576,7 @@ def _turbulent(sample: str) -> bool:
     return get_case(get_sample(sample).dlc).wind == "turbulent"
 
 
-def _claim_c6(res: xr.Dataset, b: dict) -> list:
+def _claim_c6(res: xr.Dataset, b: dict, ref: dict) -> list:
     from scipy.signal import find_peaks
 
     claim = "KF (H = I, sigma = 0.5) cuts the turning-point peak error by 73.2 %; max < 0.15"
@@ -593,7 +608,7 @@ def _claim_c6(res: xr.Dataset, b: dict) -> list:
             claim,
             "73.2 %; < 0.15",
             f"{100 * red:.1f} %; max {mx:.3f} ({s}, W-DMD KF, normalized units)",
-            "yes" if red > 0.6 and mx < 0.15 else ("partly" if red > 0.5 else "no"),
+            _agree(100 * red > ref["reduction_pct"] - 10, mx < ref["max_error"]),
             "results: estimate, truth (series)",
         ]
     return ["C6", claim, "73.2 %; < 0.15", "no DLC1 series stored", "n.a.", ""]
