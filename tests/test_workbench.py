@@ -343,3 +343,6 @@ def test_analysis_jobs_are_written_beside_the_combined_results(tmp_path):
     assert an.attrs["provenance_status"] == "ok"
     assert list(an["dlc"].values) == ["DLC1", "DLC2"]
     assert abs(float(an["dmd_freq_heave"].sel(dlc="DLC1")) / 0.6283 - 1) < 0.003  # C2
+    job = next(d for d in job_dirs(sweep_dir) if "job=analysis" in d.name)
+    shown = wb(["show", str(job)], exp, module="workbench.runs")
+    assert shown.returncode == 0 and "paper analyses (DLC1, DLC2)" in shown.stdout, shown.stderr

@@ -24,7 +24,6 @@ import time
 from pathlib import Path
 
 import hydra
-import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from workbench.config import (  # noqa: F401 - re-exported for the entry points and tests
@@ -41,25 +40,12 @@ from workbench.config import (  # noqa: F401 - re-exported for the entry points 
     source_from_cfg,
 )
 from workbench.errors import ConfigError, WorkbenchError
+from workbench.tables import analysis_summary
 
 log = logging.getLogger("workbench")
 
 _conf_dir = conf_dir
 _num = num
-
-
-def _analysis_lines(ds) -> str:
-    """Headline numbers of a paper analysis (workbench.analysis)."""
-    ds = ds.squeeze(drop=True)  # swept parameters of a multirun job
-    f = {k: ds[k].values for k in ("dmd_freq_heave", "fft_peak", "welch_peak")}
-    e1 = ds["sv_energy"].sel(dlc=ds["dlc"].values[0]).values
-    keep = int(np.searchsorted(e1, 0.95) + 1)
-    return (
-        f"paper analyses ({', '.join(map(str, ds['dlc'].values))}): heave DMD "
-        f"{f['dmd_freq_heave'][0]:.4f} vs FFT {f['fft_peak'][0]:.4f} rad/s (regular), DMD "
-        f"{f['dmd_freq_heave'][1]:.4f} vs Welch {f['welch_peak'][1]:.4f} rad/s (stochastic); "
-        f"95 % energy keeps {keep} singular values (first {100 * e1[0]:.1f} %)."
-    )
 
 
 def _summary_line(outcome, swept: dict, wall: float) -> str:
@@ -69,7 +55,7 @@ def _summary_line(outcome, swept: dict, wall: float) -> str:
     sm = outcome.prov["summary"]
     how = "from the store" if outcome.served else f"{wall:.1f} s"
     if sm.get("kind"):
-        return f"{label}: {_analysis_lines(outcome.ds)} [{how}]"
+        return f"{label}: {analysis_summary(outcome.ds)} [{how}]"
     return (
         f"{label}: {sm['samples']} sample(s), Measure {sm['measure']:.4f} -> DMD prior "
         f"{sm['dmd_prior']:.4f} -> {sm['primary']} {sm['kalman']:.4f} "
@@ -145,7 +131,7 @@ def run(cfg: DictConfig) -> int:
     ds = outcome.ds
     con = console()
     if job == "analysis":
-        con.print(_analysis_lines(ds))
+        con.print(analysis_summary(ds))
     elif ds.sizes.get("sample", 1) == 1:
         con.print(results_table(ds))
         sample = str(ds["sample"].values[0])

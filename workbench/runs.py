@@ -220,7 +220,11 @@ def cmd_show(args) -> int:
     pk = prov.get("packages", {})
     tab.add_row("packages", ", ".join(f"{k} {v}" for k, v in pk.items()))
     con.print(tab)
-    if ds is not None:
+    if ds is not None and ds.attrs.get("result_kind") == "paper_analysis":
+        from workbench.tables import analysis_summary
+
+        con.print(analysis_summary(ds))
+    elif ds is not None:
         from workbench.tables import results_table, samples_table
 
         sq = (
@@ -243,6 +247,7 @@ def cmd_compare(args) -> int:
     root = _root(args.dir) if args.dir or experiments_dir().is_dir() else Path(".")
     jobs = [resolve(r, root) for r in args.runs]
     loaded = [load_run(j) for j in jobs]
+    loaded = [(p, ds if ds is None or "rmse_overall" in ds else None) for p, ds in loaded]
     settings = [p.get("settings", {}) for p, _ in loaded]
     keys = [k for k in settings[0] if len({json.dumps(s.get(k)) for s in settings}) > 1]
     estimators: list[str] = []

@@ -5,6 +5,8 @@ Each table puts our numbers beside the paper's (:mod:`workbench.reference`).
 
 from __future__ import annotations
 
+import numpy as np
+
 
 def results_table(ds) -> object:
     """The Table-4-like rich table of one sample's result."""
@@ -130,3 +132,27 @@ def samples_table(ds) -> object:
         style="bold",
     )
     return tab
+
+
+def analysis_summary(ds) -> str:
+    """Headline numbers of a paper analysis (:mod:`workbench.analysis`), one paragraph.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A stored paper analysis (``result_kind = "paper_analysis"``).
+
+    Returns
+    -------
+    str
+    """
+    ds = ds.squeeze(drop=True)  # swept parameters of a multirun job
+    f = {k: ds[k].values for k in ("dmd_freq_heave", "fft_peak", "welch_peak")}
+    e1 = ds["sv_energy"].sel(dlc=ds["dlc"].values[0]).values
+    keep = int(np.searchsorted(e1, 0.95) + 1)
+    return (
+        f"paper analyses ({', '.join(map(str, ds['dlc'].values))}): heave DMD "
+        f"{f['dmd_freq_heave'][0]:.4f} vs FFT {f['fft_peak'][0]:.4f} rad/s (regular), DMD "
+        f"{f['dmd_freq_heave'][1]:.4f} vs Welch {f['welch_peak'][1]:.4f} rad/s (stochastic); "
+        f"95 % energy keeps {keep} singular values (first {100 * e1[0]:.1f} %)."
+    )
