@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -61,6 +62,8 @@ def test_report_builds_from_the_stored_sweep(built):
     assert (out / "index.md").stat().st_size > 1000
     html = (out / "index.html").read_text()
     assert "data:image/png;base64," in html and 'src="figures' not in html  # self-contained
+    ids = re.findall(r' id="([^"]+)"', html)
+    assert len(ids) == len(set(ids)) > 10  # anchors are unique (the contents links work)
     meta = json.loads((out / "report.json").read_text())
     assert {"table1", "table3", "table4", "claims", "ablation"} <= set(meta["tables"])
     assert meta["inputs"]["results"].endswith("results.nc")

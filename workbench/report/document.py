@@ -176,7 +176,7 @@ class Document:
                     f"<figcaption>{_inline(b.caption)}</figcaption></figure>"
                 )
             elif b[0] == "h":
-                anchor = f"s{len(toc)}"
+                anchor = f"s{sum(1 for x in body if x.startswith('<h'))}"  # unique
                 if b[1] == 2:
                     toc.append(f'<li><a href="#{anchor}">{html.escape(b[2])}</a></li>')
                 body.append(f'<h{b[1]} id="{anchor}">{_inline(b[2])}</h{b[1]}>')
