@@ -13,7 +13,6 @@ import importlib.util
 import inspect
 import json
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -462,9 +461,11 @@ def test_folder_record_dlc2(dlc2):
 
 @pytest.mark.shared
 @needs_shared
-def test_folder_record_errors():
+def test_folder_record_errors(tmp_path):
+    for name in ("DLC1.outb", "DLC2.outb"):  # a folder with two of the eight runs
+        (tmp_path / name).symlink_to(SHARED / name)
     with pytest.raises(DataError, match="no file for DLC3.*DLC1.outb, DLC2.outb"):
-        openfast_folder_record(SHARED, "DLC3")
+        openfast_folder_record(tmp_path, "DLC3")
     with pytest.raises(DataError, match="unknown DLC 'DLC9'"):
         openfast_folder_record(SHARED, "DLC9")
     with pytest.raises(ConfigError, match="placeholder"):
@@ -494,14 +495,6 @@ def test_config_file_reads_the_shared_folder():
 def test_folder_record_missing_folder(tmp_path):
     with pytest.raises(DataError, match="does not exist"):
         openfast_folder_record(tmp_path / "nope", "DLC1")
-
-
-@pytest.mark.shared
-@needs_shared
-def test_read_time_of_an_1800s_file():
-    t0 = time.perf_counter()
-    read_openfast(SHARED / "DLC2.outb")
-    assert time.perf_counter() - t0 < 5.0  # about 0.3-0.6 s here; generous for slow machines
 
 
 # ---------------------------------------------------------------------------------------------

@@ -24,6 +24,10 @@ class ConfigError(WorkbenchError):
     """A setting outside its allowed range or of the wrong kind."""
 
 
+class StorageError(WorkbenchError):
+    """A file cannot be written or read back: full disk, read-only folder, damaged file."""
+
+
 def close_matches(name: str, candidates: Iterable[str], n: int = 3) -> str:
     """Return a ``" (did you mean ...?)"`` suffix listing the candidates closest to ``name``.
 

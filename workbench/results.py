@@ -10,7 +10,7 @@ Resume: every finished job is also kept in a content-addressed store
 (``<experiments>/.store/<hash>.nc``, hard-linked to the job file where the file system allows).
 The hash covers the job's resolved scientific configuration, the workbench and generator
 versions, the git commit and the uncommitted changes of the source tree, and the size and
-modification time of OpenFAST input files, so a job is only served from the store when the same
+content of the OpenFAST input files, so a job is only served from the store when the same
 code would compute the same result: a sweep killed half-way and started again only computes
 what is missing.
 
@@ -30,7 +30,6 @@ import os
 import platform
 import socket
 import subprocess
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -44,8 +43,9 @@ import xarray as xr
 
 from workbench import __version__
 from workbench.analysis import KIND as ANALYSIS_KIND
-from workbench.data.cache import _FILE_MODE, write_netcdf_atomic
+from workbench.data.cache import file_digest
 from workbench.errors import DataError, WorkbenchError
+from workbench.fsio import link_atomic, write_json_atomic, write_netcdf_atomic
 
 RESULT = "result.nc"
 RUN_JSON = "run.json"
@@ -139,17 +139,22 @@ def package_versions() -> dict[str, str]:
 
 
 def data_fingerprint(science: dict) -> list:
-    """Size and modification time of the OpenFAST files a config reads (empty for builtin)."""
+    """Content digests of the OpenFAST files a config reads (empty for the built-in source).
+
+    Every ``.out``/``.outb`` file of the data folder is keyed by its content
+    (:func:`workbench.data.cache.file_digest`, remembered per inode, size and mtime_ns), so a
+    file swapped for another of the same size written in the same second is noticed.
+    """
     data = science.get("data", {}) or {}
     if data.get("source") != "openfast" or not data.get("dir"):
         return []
-    folder = Path(str(data["dir"]))
+    folder = Path(str(data["dir"])).expanduser()
     if not folder.is_dir():
         return []
     return sorted(
-        (p.name, p.stat().st_size, int(p.stat().st_mtime))
+        (p.name, file_digest(p))
         for p in folder.iterdir()
-        if p.suffix.lower() in (".out", ".outb")
+        if p.suffix.lower() in (".out", ".outb") and p.is_file()
     )
 
 
@@ -302,28 +307,6 @@ def provenance(
     }
 
 
-def write_json_atomic(obj: dict, path: Path) -> None:
-    """Write JSON through a temporary file and an atomic rename.
-
-    Parameters
-    ----------
-    obj : dict
-        JSON-serialisable (other values are written as strings).
-    path : Path
-        Destination; its folder is created if needed.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(obj, fh, indent=1, default=str)
-        os.chmod(tmp, _FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def swept_key(override_key: str) -> str:
     """NetCDF-friendly dimension name of an override key (``model.rank`` -> ``model_rank``)."""
     return override_key.lstrip("+~").replace(".", "_").replace("/", "_")
@@ -457,16 +440,7 @@ def save_job(ds: xr.Dataset | None, prov: dict, job_dir: Path) -> Path:
 
 
 def _into_store(src: Path, dst: Path) -> None:
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dst.with_name(f".{dst.name}.{os.getpid()}.tmp")
-    tmp.unlink(missing_ok=True)
-    try:
-        os.link(src, tmp)  # same file, no second copy (the job file is never rewritten)
-    except OSError:
-        import shutil
-
-        shutil.copyfile(src, tmp)
-    os.replace(tmp, dst)
+    link_atomic(src, dst)  # same file where the file system allows (never rewritten)
 
 
 def from_store(job_hash: str) -> xr.Dataset | None:

@@ -2,20 +2,25 @@
 
 Location: ``$WORKBENCH_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/fowt-workbench`` (default
 ``~/.cache/fowt-workbench``). Each entry is one netCDF file written atomically (temporary file
-in the same folder, then ``os.replace``), so an interrupted run never leaves a half file behind;
-an unreadable entry is rebuilt.
+in the same folder, then ``os.replace``; :mod:`workbench.fsio`), so an interrupted run never
+leaves a half file behind; an unreadable entry is rebuilt. :func:`file_digest` keys external
+input files (OpenFAST runs) by their content.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
-import tempfile
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
 import xarray as xr
+
+from workbench.errors import DataError, StorageError
+from workbench.fsio import ensure_dir, write_json_atomic, write_netcdf_atomic
 
 
 def cache_dir() -> Path:
@@ -26,8 +31,7 @@ def cache_dir() -> Path:
     else:
         base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
         path = Path(base) / "fowt-workbench"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+    return ensure_dir(path)
 
 
 def key_hash(key: object) -> str:
@@ -36,38 +40,67 @@ def key_hash(key: object) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def _umask_mode() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
+def file_digest(path: Path) -> str:
+    """SHA-256 (first 16 hex digits) of a file's content, remembered per file state.
 
-
-#: Permissions of written files: what a plain ``open`` would give (mkstemp makes them 0600).
-_FILE_MODE = _umask_mode()
-
-
-def write_netcdf_atomic(ds: xr.Dataset, path: Path, encoding: dict | None = None) -> None:
-    """Write a dataset to ``path`` through a temporary file and an atomic rename.
+    The digest is kept in ``digests.json`` of the cache folder under the file's device, inode,
+    size and modification time in nanoseconds, so an unchanged file is hashed once; a file
+    replaced by another (even of the same size, in the same second) gets a new digest.
 
     Parameters
     ----------
-    ds : xarray.Dataset
-        Dataset to write (netCDF4).
     path : Path
-        Destination; its folder is created if needed.
-    encoding : dict, optional
-        Per-variable encoding (compression) passed to ``to_netcdf``.
+        The file.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    DataError
+        If the file cannot be read.
     """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    path = Path(path)
     try:
-        ds.to_netcdf(tmp, encoding=encoding)
-        os.chmod(tmp, _FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        st = path.stat()
+    except OSError as exc:
+        raise DataError(f"cannot read {str(path)!r}: {exc.strerror or exc}.") from None
+    state = f"{path.resolve()}|{st.st_dev}:{st.st_ino}:{st.st_size}:{st.st_mtime_ns}"
+    if state not in _DIGESTS:
+        book_path = cache_dir() / "digests.json"
+        book = _read_digests(book_path)
+        if state not in book:
+            book[state] = _sha256(path)
+            try:
+                write_json_atomic(book, book_path)
+            except StorageError:
+                pass  # the digest is right; only remembering it for the next run failed
+        _DIGESTS[state] = book[state]
+    return _DIGESTS[state]
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    try:
+        with path.open("rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    except OSError as exc:
+        raise DataError(f"cannot read {str(path)!r}: {exc.strerror or exc}.") from None
+    return h.hexdigest()[:16]
+
+
+#: Digests computed in this process, by file state (path, device, inode, size, mtime_ns).
+_DIGESTS: dict[str, str] = {}
+
+
+def _read_digests(path: Path) -> dict[str, str]:
+    try:
+        book = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}  # absent or damaged: digests are recomputed
+    return book if isinstance(book, dict) else {}
 
 
 def cached_dataset(
@@ -94,9 +127,13 @@ def cached_dataset(
     if path.exists():
         try:
             return xr.load_dataset(path), True
-        except (OSError, ValueError, RuntimeError):
-            path.unlink(missing_ok=True)  # unreadable entry: rebuild
+        except (OSError, ValueError, RuntimeError, KeyError):
+            with contextlib.suppress(OSError):
+                path.unlink()  # unreadable entry: rebuilt below
     ds = build()
     ds.attrs["cache_key"] = h
-    write_netcdf_atomic(ds, path)
+    try:
+        write_netcdf_atomic(ds, path)
+    except StorageError as exc:  # the record is right; only keeping it for the next run failed
+        warnings.warn(f"the data cache was not updated: {exc}", stacklevel=2)
     return ds, False
