@@ -1,0 +1,183 @@
+"""Fault injection for the command-line tests (tests/faults.py puts this folder on PYTHONPATH).
+
+Python imports ``sitecustomize`` at start-up; this one reads ``WORKBENCH_TEST_FAULT`` and, if
+set, patches the process so that the named fault happens for real inside the unchanged
+workbench code. Several faults are separated by ``;``. Each is ``kind:argument``:
+
+``enospc:N``
+    The disk fills after N successful file writes: opening a file for writing, creating a
+    temporary file, a folder, a link, and netCDF writes then fail with ENOSPC (a netCDF write
+    leaves a partial file behind first and fails with "NetCDF: HDF error", as the library does).
+``readonly:PREFIX``
+    Everything under PREFIX is read-only (EACCES), also for root (who ignores chmod).
+``kill:NAME:N``
+    SIGKILL the process on the N-th (1-based) call of NAME, one of ``replace`` (before
+    ``os.replace``), ``replaced`` (right after it), ``rmtree``, ``to_netcdf``, or a dotted
+    ``module.function`` (before it runs).
+``interrupt:NAME:N``
+    Raise KeyboardInterrupt (Ctrl-C) at the same places.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+
+_SPEC = os.environ.get("WORKBENCH_TEST_FAULT", "")
+
+
+def _install() -> None:  # noqa: C901 - one switch over the fault kinds
+    import builtins
+    import importlib
+    import io
+    import shutil
+    import signal
+    import sys
+
+    faults = [f.split(":") for f in _SPEC.split(";") if f]
+    counts: dict[str, int] = {}
+    state = {"writes": 0}
+    full_after = next((int(f[1]) for f in faults if f[0] == "enospc"), None)
+    readonly = [os.path.abspath(f[1]) for f in faults if f[0] == "readonly"]
+    hooks = [(f[0], f[1], int(f[2])) for f in faults if f[0] in ("kill", "interrupt")]
+
+    def hit(name: str) -> None:
+        for kind, what, n in hooks:
+            if what != name:
+                continue
+            counts[name] = counts.get(name, 0) + 1
+            if counts[name] == n:
+                if kind == "kill":
+                    sys.stdout.flush()
+                    sys.stderr.flush()
+                    os.kill(os.getpid(), signal.SIGKILL)
+                raise KeyboardInterrupt
+
+    def check_write(path) -> None:
+        try:
+            p = os.path.abspath(os.fspath(path))
+        except TypeError:
+            return
+        for pre in readonly:
+            if p == pre or p.startswith(pre.rstrip("/") + "/"):
+                raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), p)
+        if full_after is not None:
+            state["writes"] += 1
+            if state["writes"] > full_after:
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), p)
+
+    real_open, real_os_open = io.open, os.open
+
+    def fake_open(file, mode="r", *a, **k):
+        if isinstance(file, str | bytes | os.PathLike) and any(c in mode for c in "wax+"):
+            check_write(file)
+        return real_open(file, mode, *a, **k)
+
+    def fake_os_open(path, flags, *a, **k):
+        if flags & (os.O_WRONLY | os.O_RDWR | os.O_CREAT):
+            check_write(path)
+        return real_os_open(path, flags, *a, **k)
+
+    builtins.open = io.open = fake_open
+    os.open = fake_os_open
+
+    def guard(name: str, func, n_paths: int = 1, label: str | None = None):
+        def wrapper(*a, **k):
+            hit(label or name)
+            for p in a[:n_paths]:
+                check_write(p)
+            out = func(*a, **k)
+            if name == "replace":
+                hit("replaced")
+            return out
+
+        return wrapper
+
+    os.mkdir = guard("mkdir", os.mkdir)
+    os.replace = guard("replace", os.replace, 2)
+    os.rename = guard("rename", os.rename, 2)
+    os.link = guard("link", os.link, 2)
+    os.unlink = guard("unlink", os.unlink)
+    os.remove = guard("remove", os.remove)
+    os.rmdir = guard("rmdir", os.rmdir)
+    real_rmtree = shutil.rmtree
+
+    def fake_rmtree(path, *a, **k):
+        hit("rmtree")
+        check_write(path)
+        return real_rmtree(path, *a, **k)
+
+    shutil.rmtree = fake_rmtree
+
+    def patch_xarray() -> None:
+        import xarray as xr
+
+        real_to_netcdf = xr.Dataset.to_netcdf
+
+        def to_netcdf(self, path=None, *a, **k):
+            hit("to_netcdf")
+            if path is not None:
+                try:
+                    check_write(path)
+                except OSError as exc:
+                    if exc.errno == errno.ENOSPC:  # the library writes part, then fails
+                        with real_open(path, "wb") as fh:
+                            fh.write(b"\x89HDF\r\n\x1a\n" + b"\0" * 64)
+                        raise RuntimeError("NetCDF: HDF error") from None
+                    raise
+            return real_to_netcdf(self, path, *a, **k)
+
+        xr.Dataset.to_netcdf = to_netcdf
+
+    for kind, what, _ in hooks:
+        if "." in what and what not in ("replace", "replaced"):
+            mod_name, func_name = what.rsplit(".", 1)
+            _defer(mod_name, func_name, hit, what, importlib)
+    _defer_call("xarray", patch_xarray)
+
+
+def _defer_call(module: str, func) -> None:
+    """Run ``func`` once ``module`` has been imported (import hook)."""
+    import sys
+
+    if module in sys.modules:
+        func()
+        return
+
+    class Finder:
+        def find_spec(self, name, path=None, target=None):  # noqa: ARG002
+            if name != module:
+                return None
+            sys.meta_path.remove(self)
+            import importlib.util
+
+            spec = importlib.util.find_spec(name)
+            loader = spec.loader
+            real_exec = loader.exec_module
+
+            def exec_module(mod):
+                real_exec(mod)
+                func()
+
+            loader.exec_module = exec_module
+            return spec
+
+    sys.meta_path.insert(0, Finder())
+
+
+def _defer(mod_name: str, func_name: str, hit, label: str, importlib) -> None:
+    def patch() -> None:
+        mod = importlib.import_module(mod_name)
+        real = getattr(mod, func_name)
+
+        def wrapper(*a, **k):
+            hit(label)
+            return real(*a, **k)
+
+        setattr(mod, func_name, wrapper)
+
+    _defer_call(mod_name, patch)
+
+
+if _SPEC:
+    _install()
