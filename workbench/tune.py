@@ -570,7 +570,7 @@ def run_study(cfg: DictConfig) -> dict:
     summary = held_out(study, params, base, train, test, chunk, names)
     paths = export(study, params, summary, folder, conf_out, base, names, bool(st.plots))
     summary["paths"] = {k: str(v) for k, v in paths.items()}
-    from workbench.results import write_json_atomic
+    from workbench.fsio import write_json_atomic
 
     write_json_atomic(summary, folder / "summary.json")
     return summary
@@ -735,7 +735,7 @@ def export(study, params, summary, folder: Path, conf_out: Path, base, names, pl
     """
     import xarray as xr
 
-    from workbench.data.cache import write_netcdf_atomic
+    from workbench.fsio import write_netcdf_atomic, write_text_atomic
     from workbench.results import git_state, now_iso
 
     trials = study.get_trials(deepcopy=False)
@@ -889,27 +889,13 @@ def export(study, params, summary, folder: Path, conf_out: Path, base, names, pl
                 f"# Held-out RMSE: tuned {summary['heldout']['tuned']['test']:.4f}, default "
                 f"{summary['heldout']['default']['test']:.4f}.\n" + OmegaConf.to_yaml(tuned[group])
             )
-            _write_text_atomic(path, text)
+            write_text_atomic(path, text)
             paths[f"tuned_{group}"] = path
         paths["overrides"] = folder / "best_overrides.txt"
-        _write_text_atomic(paths["overrides"], summary["best_overrides"] + "\n")
+        write_text_atomic(paths["overrides"], summary["best_overrides"] + "\n")
     if plots:
         paths.update(save_plots(study, folder / "plots", names))
     return paths
-
-
-def _write_text_atomic(path: Path, text: str) -> None:
-    import os
-    import tempfile
-
-    from workbench.data.cache import _FILE_MODE
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.chmod(tmp, _FILE_MODE)
-    os.replace(tmp, path)
 
 
 def save_plots(study, folder: Path, names) -> dict[str, Path]:

@@ -129,7 +129,7 @@ def _install() -> None:  # noqa: C901 - one switch over the fault kinds
 
         xr.Dataset.to_netcdf = to_netcdf
 
-    for kind, what, _ in hooks:
+    for _kind, what, _ in hooks:
         if "." in what and what not in ("replace", "replaced"):
             mod_name, func_name = what.rsplit(".", 1)
             _defer(mod_name, func_name, hit, what, importlib)
