@@ -40,7 +40,7 @@ from workbench.config import (  # noqa: F401 - re-exported for the entry points 
     source_from_cfg,
 )
 from workbench.errors import ConfigError, WorkbenchError
-from workbench.tables import analysis_summary
+from workbench.tables import analysis_summary, fmt, fmt_pct, notes
 
 log = logging.getLogger("workbench")
 
@@ -57,9 +57,9 @@ def _summary_line(outcome, swept: dict, wall: float) -> str:
     if sm.get("kind"):
         return f"{label}: {analysis_summary(outcome.ds)} [{how}]"
     return (
-        f"{label}: {sm['samples']} sample(s), Measure {sm['measure']:.4f} -> DMD prior "
-        f"{sm['dmd_prior']:.4f} -> {sm['primary']} {sm['kalman']:.4f} "
-        f"(Kalman/Measure {sm['ratio']:.3f}) [{how}]"
+        f"{label}: {sm['samples']} sample(s), Measure {fmt(sm['measure'])} -> DMD prior "
+        f"{fmt(sm['dmd_prior'])} -> {sm['primary']} {fmt(sm['kalman'])} "
+        f"(Kalman/Measure {fmt(sm['ratio'], 3)}) [{how}]"
     )
 
 
@@ -141,18 +141,19 @@ def run(cfg: DictConfig) -> int:
             if m in ds["estimator"].values and m != ds.attrs["primary_filter"]
         ]
         ratios = ", ".join(
-            f"{m} {float(ds['ratio_to_measure'].sel(sample=sample, estimator=m)):.3f}"
-            for m in others
+            f"{m} {fmt(ds['ratio_to_measure'].sel(sample=sample, estimator=m), 3)}" for m in others
         )
         con.print(f"Kalman/Measure of the other methods: {ratios}.")
         fe = ds["forecast_error"].sel(sample=sample).values
         con.print(
             "Forecast error of free runs from the posterior (1-5 s): "
-            + ", ".join(f"{v:.0f} %" for v in fe)
+            + ", ".join(fmt_pct(v) for v in fe)
             + "."
         )
     else:
         con.print(samples_table(ds))
+    for line in notes(ds):
+        con.print(f"[yellow]{line}[/yellow]", markup=True, highlight=False)
     if ds.attrs.get("protocol") == "truth":
         con.print(f"[yellow]Note: {ds.attrs['protocol_note']}.[/yellow]")
     if outcome.served:

@@ -14,20 +14,59 @@ from pathlib import Path
 from typing import TypeVar
 
 from workbench.errors import WorkbenchError
+from workbench.fsio import is_storage_fault, storage_sentence
 
 F = TypeVar("F", bound=Callable)
 
+#: Exit code of a command stopped by Ctrl-C (128 + SIGINT, as a shell reports it).
+INTERRUPTED = 130
+#: What an interrupted command says: every file is written atomically, so nothing is half-done.
+INTERRUPTED_SENTENCE = (
+    "interrupted: files already written are complete and nothing half-written was left; "
+    "the same command resumes."
+)
+
+
+def edge_failure(exc: BaseException) -> tuple[int, str] | None:
+    """Exit code and message of an error that the command line reports without a traceback.
+
+    Parameters
+    ----------
+    exc : BaseException
+        What stopped the command.
+
+    Returns
+    -------
+    (int, str) or None
+        ``(2, "error: <sentence>")`` for bad input (:class:`WorkbenchError`) and storage faults
+        (full disk, read-only folder, permissions), ``(130, ...)`` for Ctrl-C, None for
+        anything else (a bug: it keeps its traceback).
+    """
+    if isinstance(exc, KeyboardInterrupt):
+        return INTERRUPTED, INTERRUPTED_SENTENCE
+    if isinstance(exc, WorkbenchError):
+        return 2, f"error: {exc}"
+    if is_storage_fault(exc):
+        return 2, f"error: {storage_sentence(exc)}"  # type: ignore[arg-type]
+    return None
+
 
 def exit_on_user_error(func: F) -> F:
-    """Decorator: a WorkbenchError becomes ``error: <sentence>`` on stderr and exit code 2."""
+    """Decorator: bad input and storage faults become ``error: <sentence>`` and exit code 2.
+
+    Ctrl-C becomes one line and exit code 130; ``WORKBENCH_DEBUG=1`` keeps the traceback.
+    """
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         try:
             return func(*args, **kwargs)
-        except WorkbenchError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            raise SystemExit(2) from None
+        except (Exception, KeyboardInterrupt) as exc:
+            failure = edge_failure(exc)
+            if failure is None or os.environ.get("WORKBENCH_DEBUG"):
+                raise
+            print(failure[1], file=sys.stderr)
+            raise SystemExit(failure[0]) from None
 
     return wrapper  # type: ignore[return-value]
 

@@ -17,12 +17,30 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from workbench.errors import ConfigError
+from workbench.fsio import path_component, safe_name
 
 #: Top-level keys that do not change a job's result (excluded from its hash).
 OUTPUT_KEYS = ("save", "resume", "sweep_name", "hydra")
 #: Series kept by ``series: auto`` in jobs of more than four samples (Table 4's S6, the
 #: time-series figures' S1 and S5).
 SHOWCASE = ("S1", "S5", "S6")
+
+
+def _register_resolvers() -> None:
+    """Resolvers of conf/config.yaml that keep output folders inside the experiments folder.
+
+    ``${wb_name:${sweep_name}}`` refuses a sweep name that is not a plain name (one sentence);
+    ``${wb_path:${hydra.job.override_dirname}}`` makes a job folder's name safe (an override
+    value such as ``model.name=../../x`` cannot climb out of the sweep folder). Registered on
+    import, so launcher workers (joblib, submitit) that unpickle the entry point have them too.
+    """
+    if not OmegaConf.has_resolver("wb_name"):
+        OmegaConf.register_new_resolver("wb_name", lambda v: safe_name(v, "sweep_name"))
+    if not OmegaConf.has_resolver("wb_path"):
+        OmegaConf.register_new_resolver("wb_path", path_component)
+
+
+_register_resolvers()
 
 
 def conf_dir() -> str:
@@ -235,6 +253,11 @@ def one_sentence(exc: BaseException) -> str:
             )
     from hydra.errors import ConfigCompositionException, OverrideParseException
 
+    cause: BaseException | None = exc
+    while cause is not None:  # a setting refused by a resolver (a path-safe name)
+        if isinstance(cause, ConfigError):
+            return str(cause)
+        cause = cause.__cause__ or cause.__context__
     first = " ".join(str(exc).split("\n")[0].split())
     if isinstance(exc, OverrideParseException):
         return f"cannot parse the override {exc.override!r}: {first.rstrip('.')}."
@@ -288,6 +311,14 @@ def run_hydra_app(app: Callable[[], object], failed: Callable[[], list] | None =
             raise
         print(f"error: {one_sentence(exc)}", file=sys.stderr)
         return 2
+    except (Exception, KeyboardInterrupt) as exc:  # bad input, storage faults, Ctrl-C
+        from workbench.cli import edge_failure
+
+        failure = edge_failure(exc)
+        if failure is None or debug:
+            raise
+        print(failure[1], file=sys.stderr)
+        return failure[0]
     kinds = failed() if failed is not None else []
     if kinds:
         return 2 if set(kinds) == {"user"} else 1

@@ -802,12 +802,20 @@ def estimate(
     std = np.stack([p.std for p in preps])
     r_phys = r_scaled * std[:, None, :]
     overall = np.stack(
-        [overall_rmse(est, truth[:, None], disp), overall_rmse(est, truth[:, None], slice(None))],
+        [
+            overall_rmse(est, truth[:, None], disp),
+            overall_rmse(est, truth[:, None], slice(None)),
+            overall_rmse(est, truth[:, None], measured_disp(sensors.measured)),
+        ],
         axis=-1,
-    )  # (S, M, 2)
+    )  # (S, M, 3): displacements, all, measured displacements (the Kalman/Measure basis)
+    for g, cols in enumerate((disp, np.arange(n))):  # the raw measurement covers only what
+        if not np.all(measured[cols]):  # is measured: no overall over unmeasured channels
+            overall[:, 0, g] = np.nan
     shares = np.full_like(r_scaled, np.nan)
     shares[..., :N_DISP] = error_share(est, truth[:, None], disp)
-    ratio = overall[..., 0] / overall[:, :1, 0]
+    ratio = ratio_to_measure(overall[..., 2])
+    diverged = diverged_estimates(overall, truth, methods, ids)
     # forecast skill of the primary filter from its posteriors, with the model in force
     horizons = np.array([int(round(hs / DT)) for hs in cfg.horizons_s])
     stride = max(1, int(round(cfg.forecast_stride_s / DT)))
@@ -880,7 +888,14 @@ def estimate(
         ),
         "variable": ("variable", list(STATES), {"long_name": "state variable"}),
         "variable_units": ("variable", var_units, {"long_name": "physical unit of the variable"}),
-        "group": ("group", ["displacements", "all"], {"long_name": "channels of an overall RMSE"}),
+        "group": (
+            "group",
+            list(GROUPS),
+            {
+                "long_name": "channels of an overall RMSE: the 8 displacement channels, all 16 "
+                "states, the measured displacement channels (Kalman/Measure)"
+            },
+        ),
         "input": ("input", list(INPUTS), {"long_name": "model input"}),
         "input_units": ("input", [units(v) for v in INPUTS], {"long_name": "unit of the input"}),
         "horizon": (
@@ -906,7 +921,7 @@ def estimate(
         "rmse_overall": (
             ("sample", "estimator", "group"),
             overall,
-            {**scaled, "long_name": "overall RMSE (8 displacement channels, or all 16 states)"},
+            {**scaled, "long_name": "overall RMSE over the channels of the group"},
         ),
         "error_share": (
             ("sample", "estimator", "variable"),
@@ -918,7 +933,8 @@ def estimate(
             ratio,
             {
                 "units": "1",
-                "long_name": "overall RMSE (displacements) / that of the raw measurement",
+                "long_name": "overall RMSE over the measured displacement channels / that of "
+                "the raw measurement (NaN where the measurement is exact: noise-free)",
             },
         ),
         "forecast_error": (
@@ -1036,12 +1052,84 @@ def estimate(
                     for p in preps
                 }
             ),
+            "diverged": json.dumps(diverged),
             "workbench_version": __version__,
             "dt": DT,
             "start_step": start,
             "segment_start_step": seg_start,
         }
     )
+    return out
+
+
+#: The channel groups of ``rmse_overall``.
+GROUPS = ("displacements", "all", "measured")
+
+
+def measured_disp(measured: tuple[str, ...]) -> np.ndarray:
+    """Indices of the measured displacement channels (the basis of Kalman/Measure)."""
+    return np.array([i for i in range(N_DISP) if STATES[i] in measured], dtype=int)
+
+
+def ratio_to_measure(overall: np.ndarray) -> np.ndarray:
+    """Each estimator's overall RMSE over that of the raw measurement (estimator 0).
+
+    Parameters
+    ----------
+    overall : ndarray, shape (S, M)
+        Overall RMSE over the measured displacement channels.
+
+    Returns
+    -------
+    ndarray, shape (S, M)
+        NaN where the measurement's RMSE is zero (noise-free sensors: nothing to improve on)
+        or not finite (no displacement channel measured).
+    """
+    ref = overall[:, :1]
+    ok = np.isfinite(ref) & (ref > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(ok, overall / np.where(ok, ref, 1.0), np.nan)
+
+
+def diverged_estimates(
+    overall: np.ndarray, truth: np.ndarray, methods: list[str], ids: list[str]
+) -> list[dict]:
+    """Estimates no better than the constant segment mean (or not finite), named.
+
+    An estimator whose overall RMSE (displacements or all states) exceeds that of the
+    constant estimate "the segment mean" (zero in scaled units) does not track the states:
+    its numbers are reported, but flagged so that no table presents them as an estimate.
+
+    Parameters
+    ----------
+    overall : ndarray, shape (S, M, G)
+        Overall RMSE per sample, estimator and group (:data:`GROUPS`).
+    truth : ndarray, shape (S, T, n)
+        Scaled true states of the segment.
+    methods, ids : list of str
+        Estimator names and sample ids.
+
+    Returns
+    -------
+    list of dict
+        ``sample``, ``estimator``, ``group``, ``rmse`` and ``reference`` (the mean's RMSE).
+    """
+    out = []
+    for g, group in enumerate(GROUPS[:2]):
+        cols = np.arange(N_DISP) if group == "displacements" else slice(None)
+        ref = overall_rmse(np.zeros_like(truth), truth, cols)  # (S,)
+        o = overall[:, 1:, g]  # the raw measurement (estimator 0) is the reference, not judged
+        bad = np.isinf(o) | (np.isfinite(o) & (o > ref[:, None]))
+        for s_, m in zip(*np.nonzero(bad), strict=True):
+            out.append(
+                {
+                    "sample": ids[s_],
+                    "estimator": methods[m + 1],
+                    "group": group,
+                    "rmse": float(o[s_, m]),
+                    "reference": round(float(ref[s_]), 4),
+                }
+            )
     return out
 
 

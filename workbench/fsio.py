@@ -243,11 +243,15 @@ def safe_name(value: object, what: str, *, max_len: int = 120) -> str:
     return name
 
 
-def path_component(text: str, max_len: int = 120) -> str:
-    """Make any text safe as one path component (separators and odd characters -> ``_``)."""
-    out = re.sub(r"[^A-Za-z0-9._=,+@%-]", "_", str(text)).replace("..", "_")
-    out = out.lstrip(".") or "_"
-    return out[:max_len]
+def path_component(text: object, max_len: int = 200) -> str:
+    """Make any text safe as one path component: separators, ``..`` and NUL become ``_``.
+
+    Everything else is kept (a sweep's job folders are named after their overrides, e.g.
+    ``0_model.rank=3,case.samples=[S1,S2]``); an empty result becomes ``_``.
+    """
+    out = re.sub(r"[/\\\x00]", "_", str(text))
+    out = re.sub(r"\.\.+", "_", out)
+    return out[:max_len] or "_"
 
 
 def within(path: Path, root: Path) -> bool:

@@ -27,9 +27,14 @@ class CollectResults(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         """Remember the start time and say where the sweep writes."""
+        from omegaconf.errors import OmegaConfBaseException
+
         self._t0 = time.perf_counter()
         LAST_SWEEP.clear()
-        log.info(f"sweep directory: {config.hydra.sweep.dir}")
+        try:
+            log.info(f"sweep directory: {config.hydra.sweep.dir}")
+        except OmegaConfBaseException:
+            pass  # a refused sweep name: the launcher reports it in one sentence
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         """Collect the jobs; print the summary; record failures for the exit code."""
@@ -77,6 +82,8 @@ def jobs_table(provs: list[dict], title: str = "") -> object:
     """
     from rich.table import Table
 
+    from workbench.tables import fmt
+
     keys: list[str] = []
     for p in provs:
         keys += [k for k in p.get("swept", {}) if k not in keys]
@@ -90,8 +97,8 @@ def jobs_table(provs: list[dict], title: str = "") -> object:
         status = p.get("status", "?") + (" (store)" if p.get("served_from") else "")
         nums = (
             [str(sm.get("samples", ""))]
-            + [f"{sm[k]:.4f}" if k in sm else "" for k in ("measure", "dmd_prior", "kalman")]
-            + [f"{sm['ratio']:.3f}" if "ratio" in sm else ""]
+            + [fmt(sm[k]) if k in sm else "" for k in ("measure", "dmd_prior", "kalman")]
+            + [fmt(sm["ratio"], 3) if "ratio" in sm else ""]
         )
         tab.add_row(
             *(str(p.get("swept", {}).get(k, "")) for k in keys),

@@ -58,11 +58,12 @@ def overall_rmse(
     Returns
     -------
     numpy.ndarray
-        (...,).
+        (...,); NaN where no channel has a finite value (nothing to average).
     """
     err = (np.asarray(estimate)[..., channels] - np.asarray(truth)[..., channels]) ** 2
     cnt = np.isfinite(err).sum(axis=(-2, -1))
-    return np.sqrt(np.nansum(err, axis=(-2, -1)) / np.maximum(cnt, 1))
+    tot = np.nansum(err, axis=(-2, -1))
+    return np.sqrt(np.where(cnt > 0, tot / np.maximum(cnt, 1), np.nan))
 
 
 def error_share(
@@ -80,12 +81,14 @@ def error_share(
     Returns
     -------
     numpy.ndarray
-        (..., len(channels)).
+        (..., len(channels)); NaN where the total is zero (an exact estimate has no shares).
     """
     sq = np.nansum(
         (np.asarray(estimate)[..., channels] - np.asarray(truth)[..., channels]) ** 2, axis=-2
     )
-    return sq / sq.sum(axis=-1, keepdims=True)
+    tot = sq.sum(axis=-1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(tot > 0, sq / np.where(tot > 0, tot, 1.0), np.nan)
 
 
 def forecast_skill(

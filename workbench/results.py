@@ -206,8 +206,10 @@ def summarize(ds: xr.Dataset) -> dict[str, object]:
     Returns
     -------
     dict
-        ``samples``, ``primary``, ``measure``, ``dmd_prior``, ``kalman``, ``ratio`` and, where
-        present, ``rts`` and ``physics_kf``.
+        ``samples``, ``primary``, ``measure``, ``dmd_prior``, ``kalman``, ``ratio`` (over the
+        measured displacement channels) and, where present, ``rts`` and ``physics_kf``; None
+        for a number that is not finite (noise-free sensors: no ratio; an unmeasured channel:
+        no measurement RMSE).
     """
     if ds.attrs.get("result_kind") == ANALYSIS_KIND:
         return {"kind": ANALYSIS_KIND}
@@ -221,12 +223,22 @@ def summarize(ds: xr.Dataset) -> dict[str, object]:
         "primary": prim,
     }
     for label, est in (("measure", "measure"), ("dmd_prior", "dmd_prior"), ("kalman", prim)):
-        out[label] = round(float(mean.sel(estimator=est)), 6)
+        out[label] = _finite(mean.sel(estimator=est))
     for est in ("rts", "physics_kf"):
         if est in ds["estimator"].values:
-            out[est] = round(float(mean.sel(estimator=est)), 6)
-    out["ratio"] = round(float(out["kalman"]) / float(out["measure"]), 6)
+            out[est] = _finite(mean.sel(estimator=est))
+    groups = list(ds["group"].values)
+    basis = ds["rmse_overall"].sel(group="measured" if "measured" in groups else "displacements")
+    basis = basis.mean([d for d in basis.dims if d != "estimator"])
+    kal, meas = _finite(basis.sel(estimator=prim)), _finite(basis.sel(estimator="measure"))
+    out["ratio"] = round(kal / meas, 6) if kal is not None and meas else None
     return out
+
+
+def _finite(value) -> float | None:
+    """A number for JSON: rounded, or None where it is not finite (NaN in JSON is invalid)."""
+    v = float(value)
+    return round(v, 6) if np.isfinite(v) else None
 
 
 def provenance(

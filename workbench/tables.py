@@ -1,11 +1,83 @@
 """Rich tables of results (shared by ``python -m workbench`` and ``python -m workbench.runs``).
 
-Each table puts our numbers beside the paper's (:mod:`workbench.reference`).
+Each table puts our numbers beside the paper's (:mod:`workbench.reference`). No table prints a
+number that is not a result: a value that is not finite is ``n/a`` (with the reason in
+:func:`notes`), a forecast error beyond 1000 % is ``>1000 %``, and :func:`notes` names every
+estimate that did no better than the constant segment mean.
 """
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
+
+#: Forecast errors above this (percent) are printed as such, not as a many-digit number.
+PCT_CAP = 1000.0
+
+
+def fmt(value, digits: int = 4) -> str:
+    """A number with ``digits`` decimals, or ``n/a`` where it is missing or not finite."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return "n/a"
+    return f"{v:.{digits}f}" if np.isfinite(v) else "n/a"
+
+
+def fmt_pct(value) -> str:
+    """A percentage: ``12 %``, ``>1000 %`` for a diverged forecast, ``n/a`` if not finite."""
+    v = float(value)
+    if not np.isfinite(v):
+        return "n/a"
+    return f">{PCT_CAP:.0f} %" if abs(v) > PCT_CAP else f"{v:.0f} %"
+
+
+def _ratio(ds, sample: str, estimator: str) -> str:
+    return fmt(ds["ratio_to_measure"].sel(sample=sample, estimator=estimator), 3)
+
+
+def notes(ds) -> list[str]:
+    """Warnings and footnotes a table of ``ds`` needs: diverged estimates, n/a explained.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A result of :func:`workbench.estimate.estimate`.
+
+    Returns
+    -------
+    list of str
+        One sentence each, e.g. "warning: in S5 these estimates are no better than the
+        constant segment mean (overall RMSE dmd_prior 211, kf 1.9; the mean scores about
+        0.98): they do not track the states."
+    """
+    out = []
+    by_sample: dict[str, dict[str, dict]] = {}
+    for d in json.loads(ds.attrs.get("diverged", "[]") or "[]"):
+        by_sample.setdefault(d["sample"], {}).setdefault(d["estimator"], d)  # displacements 1st
+    for sample, found in by_sample.items():
+        listed = ", ".join(
+            f"{e} {d['rmse']:.3g}{'' if d['group'] == 'displacements' else ' (all 16)'}"
+            for e, d in found.items()
+        )
+        ref = next(iter(found.values()))["reference"]
+        out.append(
+            f"warning: in {sample} these estimates are no better than the constant segment mean "
+            f"(overall RMSE {listed}; the mean scores about {ref:.2f}): they do not track the "
+            "states."
+        )
+    sm = json.loads(ds.attrs.get("sensor_model", "{}") or "{}")
+    layout = sm.get("layout") or []
+    if layout and len(layout) < 16:
+        out.append(
+            f"note: only {', '.join(layout)} measured: Measure is n/a for the other channels "
+            "and Kalman/Measure is over the measured displacement channels."
+        )
+    meas = ds["rmse_overall"].sel(estimator="measure")
+    if bool((meas == 0).any()):
+        out.append("note: noise-free sensors: the measurement is exact, so Kalman/Measure is n/a.")
+    return out
 
 
 def results_table(ds) -> object:
@@ -39,12 +111,13 @@ def results_table(ds) -> object:
         meas, dmd, kal = (
             float(r.sel(estimator=mm, variable=v)) for mm in ("measure", "dmd_prior", prim)
         )
+        ok = np.isfinite(meas) and meas > 0
         tab.add_row(
             v,
-            f"{meas:.4f}",
-            f"{dmd:.4f}",
-            f"{kal:.4f}",
-            f"{kal / meas:.3f}",
+            fmt(meas),
+            fmt(dmd),
+            fmt(kal),
+            fmt(kal / meas if ok else np.nan, 3),
             f"{pr['measure']:.4f}",
             f"{pr['dmd']:.4f}",
             f"{pr['kalman']:.4f}",
@@ -62,10 +135,10 @@ def results_table(ds) -> object:
         )
         tab.add_row(
             label,
-            f"{meas:.4f}",
-            f"{dmd:.4f}",
-            f"{kal:.4f}",
-            f"{kal / meas:.3f}",
+            fmt(meas),
+            fmt(dmd),
+            fmt(kal),
+            _ratio(ds, sample, prim) if group == "displacements" else _quot(kal, meas),
             *paper_cols,
             style="bold",
         )
@@ -108,10 +181,10 @@ def samples_table(ds) -> object:
         tab.add_row(
             s_,
             str(ds["dlc"].sel(sample=s_).values),
-            f"{meas:.4f}",
-            f"{dmd:.4f}",
-            f"{kal:.4f}",
-            f"{kal / meas:.3f}",
+            fmt(meas),
+            fmt(dmd),
+            fmt(kal),
+            _ratio(ds, s_, prim),
             *(f"{pr[k]:.4f}" if k in pr else "" for k in ("measure", "dmd", "kalman")),
         )
     mean = o.mean("sample")
@@ -121,17 +194,28 @@ def samples_table(ds) -> object:
         f"{sum(r[k] for r in rows) / len(rows):.4f}" if rows else ""
         for k in ("measure", "dmd", "kalman")
     ]
+    basis = ds["rmse_overall"].sel(group=_basis(ds)).mean("sample")
     tab.add_row(
         "mean",
         "",
-        f"{meas:.4f}",
-        f"{dmd:.4f}",
-        f"{kal:.4f}",
-        f"{kal / meas:.3f}",
+        fmt(meas),
+        fmt(dmd),
+        fmt(kal),
+        _quot(float(basis.sel(estimator=prim)), float(basis.sel(estimator="measure"))),
         *pm,
         style="bold",
     )
     return tab
+
+
+def _quot(num: float, den: float) -> str:
+    ok = np.isfinite(num) and np.isfinite(den) and den > 0
+    return fmt(num / den if ok else np.nan, 3)
+
+
+def _basis(ds) -> str:
+    """The group Kalman/Measure is computed over (results before it existed: displacements)."""
+    return "measured" if "measured" in ds["group"].values else "displacements"
 
 
 def analysis_summary(ds) -> str:
