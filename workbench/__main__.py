@@ -19,6 +19,7 @@ layers never see a ``DictConfig``.
 from __future__ import annotations
 
 import logging
+import os
 import sys
 import time
 from pathlib import Path
@@ -39,7 +40,7 @@ from workbench.config import (  # noqa: F401 - re-exported for the entry points 
     series_from_cfg,
     source_from_cfg,
 )
-from workbench.errors import ConfigError, WorkbenchError
+from workbench.errors import ConfigError, StorageError
 from workbench.tables import analysis_summary, fmt, fmt_pct, notes
 
 log = logging.getLogger("workbench")
@@ -174,12 +175,20 @@ def _hydra_main(cfg: DictConfig) -> int:
 
     try:
         return run(cfg)
-    except WorkbenchError as exc:
-        if HydraConfig.get().mode == RunMode.MULTIRUN:  # the other jobs go on
+    except Exception as exc:
+        from workbench.cli import edge_failure
+
+        failure = edge_failure(exc)
+        if failure is None or os.environ.get("WORKBENCH_DEBUG"):
+            raise
+        storage = isinstance(exc, StorageError | OSError)
+        if HydraConfig.get().mode == RunMode.MULTIRUN and not storage:  # the other jobs go on
             log.error(f"job failed: {exc}")
             return 2
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+        # a single run, or a sweep that cannot write: stop here (finished jobs are kept and
+        # the same command resumes from the job store)
+        print(failure[1], file=sys.stderr)
+        sys.exit(failure[0])
 
 
 def main() -> int:

@@ -168,12 +168,36 @@ def atomic_write(path: Path, write: Callable[[Path], None], *, mode: int | None 
 
 
 def write_text_atomic(path: Path, text: str) -> Path:
-    """Write a text file atomically (:func:`atomic_write`)."""
+    """Write a text file atomically (:func:`atomic_write`).
+
+    Parameters
+    ----------
+    path : Path
+        Destination.
+    text : str
+        Content.
+
+    Returns
+    -------
+    Path
+    """
     return atomic_write(Path(path), lambda tmp: tmp.write_text(text))
 
 
 def write_json_atomic(obj: object, path: Path) -> Path:
-    """Write JSON atomically (values JSON cannot hold are written as strings)."""
+    """Write JSON atomically (values JSON cannot hold are written as strings).
+
+    Parameters
+    ----------
+    obj : object
+        JSON-serialisable content.
+    path : Path
+        Destination.
+
+    Returns
+    -------
+    Path
+    """
     text = json.dumps(obj, indent=1, default=str)
     return write_text_atomic(Path(path), text)
 
@@ -194,7 +218,19 @@ def write_netcdf_atomic(ds, path: Path, encoding: dict | None = None) -> Path:
 
 
 def link_atomic(src: Path, dst: Path) -> Path:
-    """Make ``dst`` the same file as ``src`` (a hard link, else a copy), atomically."""
+    """Make ``dst`` the same file as ``src`` (a hard link, else a copy), atomically.
+
+    Parameters
+    ----------
+    src : Path
+        An existing file that is never rewritten in place.
+    dst : Path
+        Destination.
+
+    Returns
+    -------
+    Path
+    """
     import shutil
 
     def write(tmp: Path) -> None:
@@ -248,6 +284,17 @@ def path_component(text: object, max_len: int = 200) -> str:
 
     Everything else is kept (a sweep's job folders are named after their overrides, e.g.
     ``0_model.rank=3,case.samples=[S1,S2]``); an empty result becomes ``_``.
+
+    Parameters
+    ----------
+    text : object
+        Any text (its ``str``).
+    max_len : int
+        Longest result.
+
+    Returns
+    -------
+    str
     """
     out = re.sub(r"[/\\\x00]", "_", str(text))
     out = re.sub(r"\.\.+", "_", out)
@@ -255,7 +302,17 @@ def path_component(text: object, max_len: int = 200) -> str:
 
 
 def within(path: Path, root: Path) -> bool:
-    """Whether ``path`` lies inside ``root`` once both are resolved."""
+    """Whether ``path`` lies inside ``root`` once both are resolved.
+
+    Parameters
+    ----------
+    path, root : Path
+        The path and the folder it should be in.
+
+    Returns
+    -------
+    bool
+    """
     try:
         Path(path).resolve().relative_to(Path(root).resolve())
     except ValueError:

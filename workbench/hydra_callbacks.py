@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -39,18 +40,22 @@ class CollectResults(Callback):
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         """Collect the jobs; print the summary; record failures for the exit code."""
         from workbench.cli import console
-        from workbench.errors import WorkbenchError
-        from workbench.results import collect, job_dirs, load_run
+        from workbench.errors import StorageError, WorkbenchError
+        from workbench.results import collect, job_records
 
         sweep_dir = Path(str(config.hydra.sweep.dir))
         con = console()
         try:
             path, ds = collect(sweep_dir)
+        except StorageError as exc:  # the jobs' files are intact; only the combined file is not
+            print(f"error: {exc}", file=sys.stderr)
+            LAST_SWEEP.update({"dir": str(sweep_dir), "failed_kinds": ["user"]})
+            return
         except WorkbenchError as exc:
             con.print(f"[red]could not combine the jobs: {exc}[/red]")
             LAST_SWEEP.update({"dir": str(sweep_dir), "failed_kinds": ["bug"]})
             return
-        provs = [load_run(d, with_data=False)[0] for d in job_dirs(sweep_dir)]
+        provs = [prov for _, prov in job_records(sweep_dir)]
         kinds = [p.get("error_kind") or "bug" for p in provs if p.get("status") != "ok"]
         served = sum(1 for p in provs if p.get("served_from"))
         con.print(jobs_table(provs, title=f"sweep {sweep_dir}"))

@@ -623,15 +623,25 @@ def load_run(job_dir: Path, with_data: bool = True) -> tuple[dict, xr.Dataset | 
         raise DataError(f"{str(job_dir)!r} holds no run.json; expected a job directory.")
     try:
         prov = json.loads(rj.read_text())
-    except ValueError:
-        raise DataError(f"{str(rj)!r} is not valid JSON (a damaged job record).") from None
+    except (ValueError, UnicodeDecodeError):
+        prov = None
+    except OSError as exc:
+        raise DataError(f"cannot read the job record {str(rj)!r}: {exc.strerror}.") from None
+    if not isinstance(prov, dict) or "status" not in prov:
+        raise DataError(
+            f"the job record {str(rj)!r} is damaged (not the JSON a job writes); rerun the job "
+            "or delete its folder."
+        )
     res = Path(job_dir) / RESULT
     ds = None
     if with_data and res.exists():
         try:
             ds = xr.load_dataset(res)
-        except (OSError, ValueError, RuntimeError):
-            raise DataError(f"{str(res)!r} is not a readable netCDF file.") from None
+        except (OSError, ValueError, RuntimeError, KeyError):
+            raise DataError(
+                f"the job result {str(res)!r} is damaged (not a readable netCDF file); rerun "
+                "the job (resume=false) or delete its folder."
+            ) from None
     return prov, ds
 
 
@@ -686,8 +696,8 @@ def combine(sweep_dir: Path) -> xr.Dataset:
         If the directory holds no job files, or jobs that cannot be combined.
     """
     sweep_dir = Path(sweep_dir)
-    dirs = job_dirs(sweep_dir)
-    if not dirs:
+    records = job_records(sweep_dir)
+    if not records:
         raise DataError(
             f"no job results under {str(sweep_dir)!r}; expected the directory of a multirun "
             "(python -m workbench -m ... or +sweep=...)."
@@ -695,12 +705,14 @@ def combine(sweep_dir: Path) -> xr.Dataset:
     # analysis jobs (job=analysis) are not combined: collect() writes them as analysis.nc
     metas: list[tuple[Path, dict, list[str]]] = []
     oks: dict[int, xr.Dataset] = {}
-    for d in dirs:
-        prov = load_run(d, with_data=False)[0]
+    for d, prov in records:  # a damaged record is a failed job, never silently missing
         if prov.get("settings", {}).get("job") == "analysis":
             continue
         i = len(metas)
-        prov, ds = load_run(d)
+        try:
+            prov, ds = load_run(d) if prov.get("status") != "damaged" else (prov, None)
+        except DataError as exc:
+            prov, ds = {**prov, "status": "failed", "error": str(exc)}, None
         if prov.get("status") == "ok" and ds is None:
             prov = {**prov, "status": "failed", "error": "result.nc is missing"}
         if ds is not None and prov.get("status") == "ok":
@@ -823,6 +835,27 @@ def combine(sweep_dir: Path) -> xr.Dataset:
     return combined
 
 
+def _damaged(job_dir: Path, exc: Exception) -> dict:
+    """The record of a job whose ``run.json`` is damaged: failed, swept values from Hydra's copy.
+
+    Hydra keeps the job's overrides in ``.hydra/overrides.yaml``; with them the failed job
+    keeps its place in the combined grid.
+    """
+    import yaml
+
+    try:
+        overrides = yaml.safe_load((job_dir / ".hydra" / "overrides.yaml").read_text()) or []
+    except (OSError, yaml.YAMLError):
+        overrides = []
+    overrides = [str(o) for o in overrides] if isinstance(overrides, list) else []
+    return {
+        "status": "damaged",
+        "error": str(exc),
+        "swept": swept_from_overrides(overrides),
+        "overrides": overrides,
+    }
+
+
 def _samples_of(prov: dict) -> list[str]:
     """Sample ids a (failed) job was asked for, from its recorded settings."""
     from workbench.data.cases import select_samples
@@ -878,12 +911,29 @@ def analyses(sweep_dir: Path) -> list[tuple[Path, xr.Dataset]]:
         Job directory and dataset (with its ``provenance_*`` attributes) of each.
     """
     out = []
-    for d in job_dirs(Path(sweep_dir)):
-        prov = load_run(d, with_data=False)[0]
+    for d, prov in job_records(Path(sweep_dir)):
         if prov.get("settings", {}).get("job") == "analysis" and prov.get("status") == "ok":
-            ds = load_run(d)[1]
+            try:
+                ds = load_run(d)[1]
+            except DataError:
+                continue  # a damaged analysis file: combine() reports it as a failed job
             if ds is not None:
                 out.append((d, ds))
+    return out
+
+
+def job_records(root: Path) -> list[tuple[Path, dict]]:
+    """Every job directory below ``root`` with its ``run.json`` record (:func:`job_dirs` order).
+
+    A damaged record is returned as ``{"status": "damaged", "error": <sentence>, ...}``
+    instead of stopping the listing.
+    """
+    out = []
+    for d in job_dirs(Path(root)):
+        try:
+            out.append((d, load_run(d, with_data=False)[0]))
+        except DataError as exc:
+            out.append((d, _damaged(d, exc)))
     return out
 
 

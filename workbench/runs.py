@@ -26,7 +26,7 @@ from pathlib import Path
 
 from workbench.cli import console, exit_on_user_error
 from workbench.errors import ConfigError, DataError
-from workbench.results import collect, experiments_dir, job_dirs, load_run
+from workbench.results import collect, experiments_dir, job_records, load_run
 
 
 def short_id(rel: str) -> str:
@@ -62,13 +62,8 @@ def _root(path: str | None) -> Path:
 
 
 def _runs(root: Path) -> list[tuple[str, dict]]:
-    out = []
-    for d in job_dirs(root):
-        try:
-            prov, _ = load_run(d, with_data=False)
-        except DataError:
-            continue
-        out.append((str(d.relative_to(root)), prov))
+    """Every run below ``root`` with its record; a damaged record is listed as damaged."""
+    out = [(str(d.relative_to(root)), prov) for d, prov in job_records(root)]
     out.sort(key=lambda r: (r[1].get("started", ""), r[0]))
     return out
 
@@ -160,7 +155,7 @@ def cmd_list(args) -> int:
         st, sm = prov.get("settings", {}), prov.get("summary", {})
         status = prov.get("status", "?")
         status = (
-            "[red]failed[/red]"
+            f"[red]{status}[/red]"
             if status != "ok"
             else ("ok (store)" if prov.get("served_from") else "ok")
         )
@@ -182,6 +177,9 @@ def cmd_list(args) -> int:
             _fmt(prov.get("wall_s"), 1),
         )
     con.print(tab)
+    for rel, prov in runs:
+        if prov.get("status") == "damaged":
+            con.print(f"[red]damaged run record[/red] {rel}: {prov['error']}", highlight=False)
     return 0
 
 
@@ -293,7 +291,7 @@ def cmd_collect(args) -> int:
     if not d.is_dir():
         raise DataError(f"{str(d)!r} is not a directory; give a sweep directory.")
     path, ds = collect(d)
-    provs = [load_run(j, with_data=False)[0] for j in job_dirs(d)]
+    provs = [prov for _, prov in job_records(d)]
     con = console()
     con.print(jobs_table(provs, title=f"sweep {d}"))
     dims = ", ".join(f"{k} {v}" for k, v in ds.sizes.items())
@@ -316,7 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
     p = sub.add_parser("list", help="runs with status, key settings and overall RMSE")
     p.add_argument("--sweep", help="only the runs of this sweep name (e.g. rank)")
-    p.add_argument("--status", choices=("ok", "failed"))
+    p.add_argument("--status", choices=("ok", "failed", "damaged"))
     p.add_argument("--last", type=int, help="only the last N runs")
     p.set_defaults(func=cmd_list)
     p = sub.add_parser("show", help="provenance and results of one run")

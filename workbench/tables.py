@@ -17,7 +17,19 @@ PCT_CAP = 1000.0
 
 
 def fmt(value, digits: int = 4) -> str:
-    """A number with ``digits`` decimals, or ``n/a`` where it is missing or not finite."""
+    """A number with ``digits`` decimals, or ``n/a`` where it is missing or not finite.
+
+    Parameters
+    ----------
+    value : float, array scalar or None
+        The number.
+    digits : int
+        Decimals.
+
+    Returns
+    -------
+    str
+    """
     try:
         v = float(value)
     except (TypeError, ValueError):

@@ -8,6 +8,9 @@ workbench code. Several faults are separated by ``;``. Each is ``kind:argument``
     The disk fills after N successful file writes: opening a file for writing, creating a
     temporary file, a folder, a link, and netCDF writes then fail with ENOSPC (a netCDF write
     leaves a partial file behind first and fails with "NetCDF: HDF error", as the library does).
+``enospc_on:GLOB``
+    The disk fills at the first write to a path matching GLOB (fnmatch on the whole path, e.g.
+    ``*/result.nc*`` also matches its temporary file); every write after it fails too.
 ``readonly:PREFIX``
     Everything under PREFIX is read-only (EACCES), also for root (who ignores chmod).
 ``kill:NAME:N``
@@ -28,6 +31,7 @@ _SPEC = os.environ.get("WORKBENCH_TEST_FAULT", "")
 
 def _install() -> None:  # noqa: C901 - one switch over the fault kinds
     import builtins
+    import fnmatch
     import importlib
     import io
     import shutil
@@ -37,7 +41,9 @@ def _install() -> None:  # noqa: C901 - one switch over the fault kinds
     faults = [f.split(":") for f in _SPEC.split(";") if f]
     counts: dict[str, int] = {}
     state = {"writes": 0}
+    full_on_hit = [False]
     full_after = next((int(f[1]) for f in faults if f[0] == "enospc"), None)
+    full_on = next((f[1] for f in faults if f[0] == "enospc_on"), None)
     readonly = [os.path.abspath(f[1]) for f in faults if f[0] == "readonly"]
     hooks = [(f[0], f[1], int(f[2])) for f in faults if f[0] in ("kill", "interrupt")]
 
@@ -53,7 +59,7 @@ def _install() -> None:  # noqa: C901 - one switch over the fault kinds
                     os.kill(os.getpid(), signal.SIGKILL)
                 raise KeyboardInterrupt
 
-    def check_write(path) -> None:
+    def check_write(path, frees: bool = False) -> None:
         try:
             p = os.path.abspath(os.fspath(path))
         except TypeError:
@@ -61,10 +67,13 @@ def _install() -> None:  # noqa: C901 - one switch over the fault kinds
         for pre in readonly:
             if p == pre or p.startswith(pre.rstrip("/") + "/"):
                 raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), p)
-        if full_after is not None:
-            state["writes"] += 1
-            if state["writes"] > full_after:
-                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), p)
+        if frees:  # removing a file works on a full disk
+            return
+        if full_on is not None and fnmatch.fnmatch(p, full_on):
+            full_on_hit[0] = True
+        state["writes"] += 1
+        if (full_after is not None and state["writes"] > full_after) or full_on_hit[0]:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), p)
 
     real_open, real_os_open = io.open, os.open
 
@@ -82,10 +91,12 @@ def _install() -> None:  # noqa: C901 - one switch over the fault kinds
     os.open = fake_os_open
 
     def guard(name: str, func, n_paths: int = 1, label: str | None = None):
+        frees = name in ("unlink", "remove", "rmdir")
+
         def wrapper(*a, **k):
             hit(label or name)
             for p in a[:n_paths]:
-                check_write(p)
+                check_write(p, frees)
             out = func(*a, **k)
             if name == "replace":
                 hit("replaced")
@@ -104,7 +115,7 @@ def _install() -> None:  # noqa: C901 - one switch over the fault kinds
 
     def fake_rmtree(path, *a, **k):
         hit("rmtree")
-        check_write(path)
+        check_write(path, frees=True)
         return real_rmtree(path, *a, **k)
 
     shutil.rmtree = fake_rmtree
