@@ -1,0 +1,237 @@
+"""Nothing lost, nothing silently wrong: runs, sweeps and the run registry under faults.
+
+Each test injects a real fault (tests/faults.py: a full disk, a read-only folder, SIGKILL,
+Ctrl-C, a damaged file) into the unchanged code and checks the promise: one sentence on stderr
+and exit code 2 (130 for Ctrl-C), no traceback, nothing already stored lost or changed, no
+half-written file under its final name, and no number printed that is not a result.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+
+import numpy as np
+import pytest
+import xarray as xr
+from faults import assert_one_sentence, leftovers, run_cli, snapshot
+
+from workbench.data.cache import cached_dataset, file_digest
+from workbench.errors import ConfigError, StorageError
+from workbench.fsio import atomic_write, safe_name, write_json_atomic
+from workbench.results import combine, config_hash, execute, store_path
+
+TINY = ["case.segment_s=10"]
+
+
+def _readable(exp) -> None:
+    """Every result file under ``exp`` opens and every record parses (nothing half-written)."""
+    for nc in exp.rglob("*.nc"):
+        xr.load_dataset(nc).close()
+    for rj in exp.rglob("run.json"):
+        assert isinstance(json.loads(rj.read_text()), dict)
+
+
+# ------------------------------------------------------------------ wrong numbers, no warning
+def test_openfast_inputs_are_keyed_by_content(tmp_path, monkeypatch):
+    monkeypatch.setenv("WORKBENCH_CACHE_DIR", str(tmp_path / "cache"))
+    run = tmp_path / "runs" / "DLC1.outb"
+    run.parent.mkdir()
+    run.write_bytes(b"A" * 4096)
+    science = {"data": {"source": "openfast", "dir": str(run.parent)}}
+    before = config_hash(science)
+    st = run.stat()
+    other = run.with_name("new.tmp")  # another run of the same size, swapped in the same second
+    other.write_bytes(b"B" * 4096)
+    os.utime(other, ns=(st.st_atime_ns, st.st_mtime_ns))
+    os.replace(other, run)
+    assert run.stat().st_size == st.st_size and int(run.stat().st_mtime) == int(st.st_mtime)
+    assert config_hash(science) != before
+    # unchanged files are not hashed again: the digest is remembered per file state
+    assert (tmp_path / "cache" / "digests.json").exists()
+    assert file_digest(run) == file_digest(run)
+
+
+def test_noise_free_sensors_run_with_ratios_not_available(tmp_path):
+    p = run_cli("workbench", ["sensors.noise=0", "save=false", *TINY], tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert "Traceback" not in p.stderr
+    overall = next(ln for ln in p.stdout.splitlines() if "Overall (8)" in ln)
+    assert "n/a" in overall  # Kalman/Measure of an exact measurement: not a number
+    assert "noise-free sensors" in p.stdout
+
+
+def test_partial_sensing_prints_no_absurd_number(tmp_path):
+    args = ["sensors.layout=[PtfmHeave,PtfmPitch]", "protocol=truth", "save=false", *TINY]
+    p = run_cli("workbench", args, tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    out = p.stdout
+    assert not re.search(r"\binf\b|\bnan\b|\d{8,}", out), out
+    surge = next(ln for ln in out.splitlines() if ln.strip("│ ").startswith("PtfmSurge"))
+    assert surge.split("│")[2].strip() == "n/a"  # not measured: no measurement RMSE
+    assert "only PtfmHeave, PtfmPitch measured" in out
+    assert "no better than the constant segment mean" in out  # the diverged prior is named
+
+
+# ------------------------------------------------------------------ storage faults
+def test_a_run_on_a_full_disk_says_so_and_keeps_what_was_there(tmp_path):
+    exp = tmp_path / "exp"
+    assert run_cli("workbench", TINY, tmp_path).returncode == 0
+    before = snapshot(exp)
+    p = run_cli("workbench", [*TINY, "resume=false"], tmp_path, fault="enospc_on:*/result.nc")
+    assert_one_sentence(p, match="the disk is full")
+    assert "result.nc" in p.stderr
+    after = snapshot(exp)
+    assert {k: after[k] for k in before} == before  # the earlier run and the store untouched
+    assert leftovers(exp) == []
+    _readable(exp)
+
+
+def test_a_read_only_experiments_folder_gives_one_sentence(tmp_path):
+    exp = tmp_path / "exp"
+    exp.mkdir()
+    p = run_cli("workbench", TINY, tmp_path, fault=f"readonly:{exp}")
+    assert_one_sentence(p, match="permission denied")
+    assert list(exp.iterdir()) == []
+
+
+def test_a_sweep_that_fills_the_disk_stops_and_resumes(tmp_path):
+    exp = tmp_path / "exp"
+    args = ["-m", "model.rank=3,4", *TINY]
+    p = run_cli("workbench", args, tmp_path, fault="enospc_on:*/1_*/result.nc")
+    assert_one_sentence(p, match="the disk is full")
+    (sweep,) = (exp / "sweeps" / "adhoc").iterdir()
+    first = next(sweep.glob("0_*"))
+    assert json.loads((first / "run.json").read_text())["status"] == "ok"
+    assert leftovers(exp) == []
+    _readable(exp)
+    p = run_cli("workbench", args, tmp_path)  # space again: the finished job is not redone
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert "2 ok (1 from the store)" in p.stdout
+
+
+def test_writes_leave_no_temporary_file_and_name_the_destination(tmp_path, monkeypatch):
+    import errno
+
+    target = tmp_path / "out" / "x.json"
+    write_json_atomic({"a": 1}, target)
+
+    def full(_tmp):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    with pytest.raises(StorageError, match=r"cannot write '.*x\.json': the disk is full"):
+        atomic_write(target, full)
+    assert json.loads(target.read_text()) == {"a": 1}
+    assert sorted(p.name for p in target.parent.iterdir()) == ["x.json"]
+
+    def hdf(_tmp):
+        raise RuntimeError("NetCDF: HDF error")
+
+    with pytest.raises(StorageError, match="netCDF library failed"):
+        atomic_write(tmp_path / "out" / "y.nc", hdf)
+    assert sorted(p.name for p in target.parent.iterdir()) == ["x.json"]
+
+
+# ------------------------------------------------------------------ kill and Ctrl-C
+def test_a_run_killed_at_any_write_leaves_only_whole_files(tmp_path):
+    exp = tmp_path / "exp"
+    for where in ("to_netcdf:1", "replaced:1", "replaced:2"):  # in, after result.nc, store
+        p = run_cli("workbench", TINY, tmp_path, fault=f"kill:{where}")
+        assert p.returncode == -9, p.stderr[-2000:]
+        _readable(exp)
+    assert not list(exp.rglob("run.json"))  # no job was recorded as done
+    p = run_cli("workbench", TINY, tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert len(list(exp.rglob("run.json"))) == 1
+
+
+def test_ctrl_c_exits_130_without_a_traceback(tmp_path):
+    p = run_cli("workbench", TINY, tmp_path, fault="interrupt:workbench.estimate.estimate:1")
+    assert p.returncode == 130, p.stderr[-3000:]
+    assert "Traceback" not in p.stderr and "interrupted" in p.stderr
+    p = run_cli("workbench.runs", ["list"], tmp_path, fault="interrupt:workbench.results.job_records:1")
+    assert p.returncode == 130 and "Traceback" not in p.stderr
+
+
+# ------------------------------------------------------------------ names that become paths
+def test_names_cannot_place_files_outside_the_experiments_folder(tmp_path):
+    work = tmp_path / "a" / "b"
+    work.mkdir(parents=True)
+    p = run_cli("workbench", ["-m", "sweep_name=../../x", *TINY], work)
+    assert_one_sentence(p, match="sweep_name must be a plain name")
+    p = run_cli("workbench", ["-m", "model.name=../../../x", *TINY], work)
+    assert p.returncode == 0, p.stderr[-3000:]
+    inside = work / "exp" / "sweeps" / "adhoc"
+    (job,) = [d.name for d in next(inside.iterdir()).iterdir() if d.is_dir()]
+    assert job.startswith("0_case.segment_s=10,model.name=") and ".." not in job
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["a"]
+    with pytest.raises(ConfigError, match="study.name"):
+        safe_name("../x", "study.name")
+    assert safe_name("rank-sweep_2", "sweep_name") == "rank-sweep_2"
+
+
+# ------------------------------------------------------------------ damaged files
+def _fake_job(folder, status="ok"):
+    folder.mkdir(parents=True)
+    (folder / "run.json").write_text(json.dumps({"status": status, "swept": {}, "summary": {}}))
+    return folder
+
+
+def test_a_damaged_run_record_is_named_not_hidden(tmp_path, capsys):
+    from workbench.runs import main
+
+    exp = tmp_path / "exp"
+    bad = exp / "runs" / "2026-01-01" / "10-00-00_abc123"
+    bad.mkdir(parents=True)
+    (bad / "run.json").write_text('{"status": "ok", "swe')
+    assert main(["--dir", str(exp), "list"]) == 0
+    out = capsys.readouterr().out
+    assert "damaged" in out and "abc123" in out
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--dir", str(exp), "show", "abc123"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "damaged" in err and "run.json" in err and "no run matches" not in err
+
+
+def test_a_damaged_job_in_a_sweep_is_a_failed_job(tmp_path):
+    sweep = tmp_path / "sweep"
+    bad = sweep / "0_model.rank=3"
+    (bad / ".hydra").mkdir(parents=True)
+    (bad / ".hydra" / "overrides.yaml").write_text("- model.rank=3\n")
+    (bad / "run.json").write_bytes(b"\x00\x01garbage")
+    ds = combine(sweep)
+    failed = json.loads(ds.attrs["failed_jobs"])
+    assert ds.attrs["jobs_failed"] == 1 and "damaged" in failed[0]["error"]
+    assert failed[0]["swept"] == {"model_rank": 3}
+
+
+def test_damaged_cache_and_store_entries_are_recomputed(tmp_path, monkeypatch):
+    monkeypatch.setenv("WORKBENCH_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("WORKBENCH_EXPERIMENTS_DIR", str(tmp_path / "exp"))
+    ds = xr.Dataset({"a": ("x", np.arange(3.0))})
+    cached_dataset("t", {"k": 1}, lambda: ds)
+    (entry,) = (tmp_path / "cache").glob("t-*.nc")
+    entry.write_bytes(entry.read_bytes()[:40])  # truncated
+    got, hit = cached_dataset("t", {"k": 1}, lambda: ds)
+    assert not hit and np.array_equal(got["a"], ds["a"])
+    science = {"x": 1}
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return xr.Dataset(
+            {"rmse_overall": (("estimator", "group"), np.ones((3, 1)))},
+            coords={"estimator": ["measure", "dmd_prior", "kf"], "group": ["displacements"]},
+            attrs={"primary_filter": "kf"},
+        )
+
+    kw = {"science": science, "config_yaml": "", "overrides": [], "swept": {}}
+    execute(compute, job_dir=tmp_path / "j1", **kw)
+    store = store_path(config_hash(science))
+    store.unlink()
+    store.write_bytes(b"not netcdf")  # damaged (a new file: the job's hard link is intact)
+    out = execute(compute, job_dir=tmp_path / "j2", **kw)
+    assert not out.served and len(calls) == 2
+    xr.load_dataset(store).close()  # repaired
