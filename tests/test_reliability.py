@@ -235,3 +235,28 @@ def test_damaged_cache_and_store_entries_are_recomputed(tmp_path, monkeypatch):
     out = execute(compute, job_dir=tmp_path / "j2", **kw)
     assert not out.served and len(calls) == 2
     xr.load_dataset(store).close()  # repaired
+
+
+def test_a_cache_that_cannot_be_written_warns_in_runs_and_fails_generate(tmp_path, monkeypatch):
+    import workbench.data.cache as cache
+    from workbench.data.cache import CacheNotWritten
+
+    monkeypatch.setenv("WORKBENCH_CACHE_DIR", str(tmp_path / "cache"))
+
+    def full(*_a, **_k):
+        raise StorageError("cannot write 'x.nc': the disk is full (no space left on the device).")
+
+    monkeypatch.setattr(cache, "write_netcdf_atomic", full)
+    ds = xr.Dataset({"a": ("x", np.arange(3.0))})
+    with pytest.warns(CacheNotWritten, match="the disk is full"):
+        got, hit = cached_dataset("t", {"k": 2}, lambda: ds)
+    assert not hit and got is ds  # the record is right; it was only not kept
+    ro = tmp_path / "ro-cache"
+    p = run_cli(
+        "workbench.data",
+        ["generate", "--dlc", "DLC1"],
+        tmp_path,
+        fault=f"readonly:{ro}",
+        WORKBENCH_CACHE_DIR=str(ro),
+    )
+    assert_one_sentence(p, match="permission denied")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ from workbench.cli import console, exit_on_user_error, find_shared_openfast
 from workbench.data import OpenFASTSource, generate_records, get_case, load_record
 from workbench.data.schema import DISPLACEMENTS
 from workbench.data.simulate.params import NATURAL_PERIOD_TARGETS as PERIOD_TARGETS
+from workbench.errors import StorageError
 from workbench.reference import paper
 
 
@@ -125,7 +127,14 @@ def cmd_periods(args: argparse.Namespace, con: Console) -> int:  # noqa: ARG001
 
 def cmd_generate(args: argparse.Namespace, con: Console) -> int:
     """Simulate (or load from the cache) the requested records."""
-    recs = generate_records(args.dlc or None)
+    from workbench.data.cache import CacheNotWritten
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CacheNotWritten)  # filling the cache is the point here
+        try:
+            recs = generate_records(args.dlc or None)
+        except CacheNotWritten as exc:
+            raise StorageError(str(exc)) from None
     con.print(f"{len(recs)} record(s) ready in the cache.")
     return 0
 

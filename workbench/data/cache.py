@@ -23,6 +23,14 @@ from workbench.errors import DataError, StorageError
 from workbench.fsio import ensure_dir, write_json_atomic, write_netcdf_atomic
 
 
+class CacheNotWritten(UserWarning):
+    """A record was built but could not be kept in the cache (full disk, read-only folder).
+
+    The record itself is right, so a run goes on with this warning; ``python -m workbench.data
+    generate``, whose purpose is filling the cache, turns it into an error.
+    """
+
+
 def cache_dir() -> Path:
     """The cache folder (created on demand)."""
     env = os.environ.get("WORKBENCH_CACHE_DIR")
@@ -135,5 +143,5 @@ def cached_dataset(
     try:
         write_netcdf_atomic(ds, path)
     except StorageError as exc:  # the record is right; only keeping it for the next run failed
-        warnings.warn(f"the data cache was not updated: {exc}", stacklevel=2)
+        warnings.warn(CacheNotWritten(f"the data cache was not updated: {exc}"), stacklevel=2)
     return ds, False
