@@ -45,6 +45,7 @@ from workbench.data import (
     load_sample,
     state_matrix,
 )
+from workbench.data.checks import check_frozen, flat_channels
 from workbench.data.schema import DISPLACEMENTS, INPUTS, units
 from workbench.errors import ConfigError, DataError
 from workbench.filters import PRESETS, FilterSettings, rts_smooth, run_filters
@@ -229,6 +230,7 @@ def _prepare(
         full.attrs["segment_end_s"] = float(full["time"].values[i0 + n_seg - 1] + DT)
     i1 = i0 + int(seg_full.sum())
     ds = full.isel(time=slice(max(0, i0 - int(round(history_s / DT))), i1))
+    check_frozen(ds)  # stuck sensors over exactly the stretch used (segment + history)
     seg = ds["in_segment"].values.astype(bool)
     x = state_matrix(ds, "truth")
     y = state_matrix(ds, "measurement")
@@ -237,8 +239,8 @@ def _prepare(
     mean, std = x[seg].mean(axis=0), x[seg].std(axis=0)  # unmeasured states: truth (reporting)
     mean[measured] = np.nanmean(y[seg][:, measured], axis=0)
     std[measured] = np.nanstd(y[seg][:, measured], axis=0)
-    if np.any(~(std > 0)):
-        j = int(np.argmax(~(std > 0)))
+    if np.any(flat_channels(mean, std)):
+        j = int(np.argmax(flat_channels(mean, std)))
         raise DataError(
             f"cannot scale {STATES[j]!r} in {sample}: it is constant over the analysis segment."
         )

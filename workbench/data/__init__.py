@@ -9,6 +9,12 @@ The one entry point for data is :func:`load_sample`::
 Both carry the 16 truth states, the 2 inputs, the noisy measurements ``<state>_meas``, CF
 attributes on every variable, an ``in_segment`` flag, and attributes naming the sample, DLC,
 segment, seeds, source and generator version.
+
+Stuck sensors are refused, never estimated through: :func:`check_frozen` (a channel that
+repeats one value for 10 s or more over the stretch an estimation uses, truth or measurement)
+and :func:`flat_channels` (std at most 1e-9 of the mean's magnitude, which
+:meth:`Scaler.fit` applies); see :mod:`workbench.data.checks` for the thresholds and the
+margins measured on real OpenFAST runs.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from workbench.data.cases import (
     sample_ids,
     select_samples,
 )
+from workbench.data.checks import check_frozen, flat_channels
 from workbench.data.schema import DT, INPUTS, STATES, input_matrix, state_matrix
 from workbench.data.sensors import Scaler, SensorModel, apply_sensors
 from workbench.data.sources import BuiltinSource, OpenFASTSource, default_source
@@ -39,7 +46,9 @@ __all__ = [
     "Sample",
     "Scaler",
     "SensorModel",
+    "check_frozen",
     "dlc_names",
+    "flat_channels",
     "generate_records",
     "get_case",
     "get_sample",

@@ -760,7 +760,10 @@ def read_openfast(
         canonical units on the exact grid t0 + k * 0.025 s, and the auxiliary channels the file
         has. Dataset attributes: ``source="openfast"``, ``file`` (absolute path),
         ``file_sha256``, ``file_dt`` (the file's nominal step) and ``file_dt_raw`` (the mean
-        step of its time column), ``resampled`` (0/1) and ``resample_method``, ``generator``,
+        step of its time column), ``resampled`` (0/1) and ``resample_method``,
+        ``resample_period`` (samples after which the resampler's pattern repeats: ``up`` of a
+        polyphase resampling, else 1; the stuck-sensor check of :mod:`workbench.data.checks`
+        compares samples that far apart), ``generator``,
         ``reader``, ``file_description``, ``t_file_start``, ``t_file_end``, ``angular_rates``,
         ``channel_sources`` (JSON: target -> file channel), ``dlc`` and ``dlc_description``
         if given, ``wind_note`` if the hub wind is the rotor-relative ``RtVAvgxh``, and
@@ -791,6 +794,11 @@ def read_openfast(
     anti-aliasing filter of ``scipy.signal.resample_poly`` when dt / 0.025 is a simple
     fraction, else by a zero-phase Butterworth low-pass at 16 Hz and the cubic spline.
     t0 is snapped to a multiple of 0.025 s when within 1 us of one.
+
+    *Stuck sensors.* Reading does not judge the signals: a channel frozen at one value is read
+    as it is. An estimation refuses it over the stretch it uses
+    (:func:`workbench.data.checks.check_frozen`); polyphase resampling with ``up > 1`` turns a
+    frozen stretch into a pattern of period ``up``, which ``resample_period`` records.
 
     *Derivatives.* Translational rates come from ``PtfmTVxi/yi/zi`` (m/s, inertial frame,
     the exact derivatives of surge, sway and heave). ``PtfmRVxi/yi/zi`` (deg/s) are the
@@ -955,6 +963,7 @@ def read_openfast(
         "file_dt_raw": grid.dt_raw,
         "resampled": int(grid.kind != "none"),
         "resample_method": grid.method,
+        "resample_period": grid.up if grid.kind == "poly" else 1,
         "generator": f"openfast-io {_openfast_io_version()}",
         "reader": loaded.reader,
         "file_description": loaded.description,

@@ -10,6 +10,10 @@ A sensor layout selects which states are measured; unmeasured states have no ``_
 variable (the filter estimates them). Dropouts are runs of NaN (Poisson-placed, exponential
 lengths); outliers are isolated samples shifted by ``outlier_sigma`` noise stds. Everything is
 seeded; the seed and settings are recorded on the dataset.
+
+A flat channel (std at most 1e-9 of its mean's magnitude, e.g. a sensor stuck at 0.1, whose
+std is about 1e-17 rather than 0) cannot be scaled: :meth:`Scaler.fit` refuses it. Stuck
+stretches inside a record are found by :mod:`workbench.data.checks`.
 """
 
 from __future__ import annotations
@@ -21,8 +25,9 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import xarray as xr
 
+from workbench.data.checks import check_flat
 from workbench.data.schema import STATES, long_name, measurement_name, units
-from workbench.errors import ConfigError, DataError, close_matches
+from workbench.errors import ConfigError, close_matches
 
 
 @dataclass(frozen=True)
@@ -173,23 +178,26 @@ class Scaler:
     def fit(cls, y: np.ndarray, names: Sequence[str] = STATES) -> Scaler:
         """Fit on an (N, n) array (NaN ignored).
 
+        Parameters
+        ----------
+        y : numpy.ndarray
+            Data, shape (N, n), typically the noisy measurements of the analysis segment.
+        names : sequence of str
+            Channel names, for the error message (default: the 16 states).
+
+        Returns
+        -------
+        Scaler
+            Mean and std per channel.
+
         Raises
         ------
         DataError
-            If a channel has no finite values or zero spread.
+            If a channel has no finite values or is flat: its std is at most
+            :data:`~workbench.data.checks.FLAT_RTOL` (1e-9) times its mean's magnitude, so a
+            sensor stuck at 0.1 (std about 1e-17, not 0) is refused like one stuck at 0.
         """
-        y = np.asarray(y, float)
-        with np.errstate(all="ignore"):
-            mean = np.nanmean(y, axis=0)
-            std = np.nanstd(y, axis=0)
-        bad = ~np.isfinite(std) | (std <= 0)
-        if bad.any():
-            j = int(np.argmax(bad))
-            raise DataError(
-                f"cannot scale channel {names[j]!r}: it is constant or has no finite "
-                "values in the analysis segment."
-            )
-        return cls(mean, std)
+        return cls(*check_flat(y, names))
 
     def transform(self, x: np.ndarray) -> np.ndarray:
         """Scale an (..., n) array."""
