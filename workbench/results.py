@@ -151,9 +151,11 @@ def data_fingerprint(science: dict) -> list:
     folder = Path(str(data["dir"])).expanduser()
     if not folder.is_dir():
         return []
+    nested = "/" in str(data.get("pattern", ""))  # files in subfolders (e.g. "{dlc}/run.outb")
+    files = folder.rglob("*") if nested else folder.iterdir()
     return sorted(
-        (p.name, file_digest(p))
-        for p in folder.iterdir()
+        (str(p.relative_to(folder)), file_digest(p))
+        for p in files
         if p.suffix.lower() in (".out", ".outb") and p.is_file()
     )
 
