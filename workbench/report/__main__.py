@@ -1,7 +1,9 @@
 """``python -m workbench.report RESULTS... --out reports/NAME``: build a report from stored results.
 
-Bad input (a path that does not exist, an unreadable file, results lacking a needed variable)
-gives one sentence on stderr and exit code 2; ``WORKBENCH_DEBUG=1`` shows the traceback.
+Bad input (a path that does not exist, an unreadable or damaged file, results lacking a needed
+variable, an ``--out`` that is not a report's folder) and storage faults (full disk, read-only
+folder) give one sentence on stderr and exit code 2; Ctrl-C gives one line saying which report
+is in place and exit code 130. ``WORKBENCH_DEBUG=1`` shows the traceback.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ import argparse
 import os
 import sys
 
-from workbench.errors import WorkbenchError
+from workbench.cli import INTERRUPTED, edge_failure
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -24,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on success, 2 on bad input.
+        0 on success, 2 on bad input or a storage fault, 130 on Ctrl-C.
     """
     ap = argparse.ArgumentParser(
         prog="python -m workbench.report",
@@ -40,25 +42,37 @@ def main(argv: list[str] | None = None) -> int:
         ),
     )
     ap.add_argument("results", nargs="+", help="sweep directories or netCDF files")
-    ap.add_argument("--out", required=True, help="output directory (replaced if it exists)")
+    ap.add_argument(
+        "--out",
+        required=True,
+        help="output folder: new, empty, or an earlier report (replaced); anything else is refused",
+    )
     ap.add_argument("--title", default=None, help="report title")
     args = ap.parse_args(argv)
-    from workbench.report.build import build_report
-
     try:
+        from workbench.report.build import build_report
+
         path = build_report(
             args.results,
             args.out,
             title=args.title,
             progress=lambda m: print(m, file=sys.stderr),
         )
-    except WorkbenchError as exc:
-        if os.environ.get("WORKBENCH_DEBUG"):
+    except (Exception, KeyboardInterrupt) as exc:
+        failure = _failure(exc)
+        if failure is None or os.environ.get("WORKBENCH_DEBUG"):
             raise
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        print(failure[1], file=sys.stderr)
+        return failure[0]
     print(path)
     return 0
+
+
+def _failure(exc: BaseException) -> tuple[int, str] | None:
+    """Exit code and line of what stopped the build (None: a bug, keep the traceback)."""
+    if isinstance(exc, KeyboardInterrupt):
+        return INTERRUPTED, str(exc) or "interrupted; no report was written."
+    return edge_failure(exc)
 
 
 if __name__ == "__main__":

@@ -12,16 +12,26 @@
 
 Nothing is simulated or estimated here. A file that cannot be read or classified, two
 estimation results, or no estimation result at all give one sentence naming what to run.
+
+Damaged files are caught at two points. Opening reads the header and the coordinates, so a
+truncated file, random bytes or a damaged header fail in :func:`load_inputs`. The data
+variables are read lazily (a paper sweep's results.nc is ~0.8 GB), so a damaged chunk fails
+only when a table or figure reads that variable: :func:`reading` turns that failure into one
+sentence naming the file and the variable.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import TracebackType
 
 import xarray as xr
 
 from workbench.errors import DataError
+from workbench.fsio import guarded
 
 #: The command that produces everything the reference report needs.
 PAPER_COMMAND = "python -m workbench +sweep=paper"
@@ -81,6 +91,9 @@ class Inputs:
         return ds
 
 
+#: The command that writes each kind of input again.
+REMEDY = {"results": PAPER_COMMAND, "analysis": PAPER_COMMAND, "study": "python -m workbench.tune"}
+
 HOW = {
     "results": f"estimation results (a sweep's results.nc: run `{PAPER_COMMAND}` first).",
     "analysis": (
@@ -92,11 +105,78 @@ HOW = {
 
 
 def _open(path: Path) -> xr.Dataset:
-    """Open lazily (a paper sweep's results.nc is ~0.8 GB, mostly masked series)."""
+    """Open lazily (a paper sweep's results.nc is ~0.8 GB, mostly masked series).
+
+    Any failure to open is the file's: truncated, damaged, another format, or unreadable.
+    """
     try:
         return xr.open_dataset(path)
-    except (OSError, ValueError, RuntimeError, KeyError):
-        raise DataError(f"{str(path)!r} is not a readable netCDF file.") from None
+    except Exception as exc:  # the netCDF and HDF5 libraries raise many kinds
+        why = "it is truncated, damaged or not netCDF"
+        if isinstance(exc, PermissionError):
+            why = "permission denied"
+        raise DataError(
+            f"{str(path)!r} is not a readable netCDF file ({why}); write it again with the "
+            f"command that made it (`{PAPER_COMMAND}` for a sweep)."
+        ) from exc
+
+
+@contextmanager
+def reading(inp: Inputs) -> Iterator[None]:
+    """Turn a failure to read an input's data inside the block into one sentence.
+
+    Parameters
+    ----------
+    inp : Inputs
+        The inputs the block reads.
+
+    Raises
+    ------
+    DataError
+        The netCDF library failed to read a variable (``NetCDF: HDF error``: a damaged chunk);
+        the sentence names the file and the variable, as found in the traceback (xarray's
+        array wrapper holds its data store, which knows the file), else every input.
+    """
+    try:
+        yield
+    except (OSError, RuntimeError) as exc:
+        where = _failed_read(exc.__traceback__)
+        if where is None and "NetCDF" not in str(exc) and "HDF" not in str(exc):
+            raise
+        raise _damaged(inp, where, exc) from exc
+
+
+def _failed_read(tb: TracebackType | None) -> tuple[str, str] | None:
+    """(file, variable) of the innermost xarray netCDF array read in a traceback."""
+    found = None
+    while tb is not None:
+        obj = tb.tb_frame.f_locals.get("self")
+        store = getattr(obj, "datastore", None)
+        name = getattr(store, "_filename", None)
+        if isinstance(name, str):
+            found = (name, str(getattr(obj, "variable_name", "?")))
+        tb = tb.tb_next
+    return found
+
+
+def _damaged(inp: Inputs, where: tuple[str, str] | None, exc: BaseException) -> DataError:
+    if where is None:
+        files = " or ".join(repr(str(p)) for p in inp.paths.values())
+        return DataError(f"the data of {files} cannot be read ({exc}): a file is damaged.")
+    path, var = where
+    kind = next((k for k, p in inp.paths.items() if str(p) == path or _same(p, path)), None)
+    cmd = REMEDY.get(kind, PAPER_COMMAND)
+    return DataError(
+        f"{path!r} is damaged: its variable {var!r} cannot be read ({exc}); write it again "
+        f"(`{cmd}`)."
+    )
+
+
+def _same(a: Path, b: str) -> bool:
+    try:
+        return Path(a).resolve() == Path(b).resolve()
+    except OSError:
+        return False
 
 
 def _kind(ds: xr.Dataset) -> str | None:
@@ -143,7 +223,8 @@ def expand(arg: str | Path) -> list[Path]:
     if not found and (p / "result.nc").exists():
         found = [p / "result.nc"]
     if not found:  # a sweep name's folder: its newest launch that was collected
-        launches = sorted(d for d in p.iterdir() if d.is_dir() and (d / "results.nc").exists())
+        with guarded("read the folder", p):
+            launches = sorted(d for d in p.iterdir() if d.is_dir() and (d / "results.nc").exists())
         if launches:
             return expand(launches[-1])
     if not found:
