@@ -26,7 +26,7 @@ hydra:
     dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
   sweep:
     # one folder per launch: the time stamp plus a per-launch id (no collisions)
-    dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/sweeps/${wb_name:${sweep_name}}/${now:%Y-%m-%d_%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
+    dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/sweeps/${wb_name:${sweep_name},sweep_name}/${now:%Y-%m-%d_%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
     subdir: ${hydra.job.num}_${wb_path:${hydra.job.override_dirname}}
   job:
     chdir: false

@@ -13,14 +13,14 @@ defaults:
   - study: default
   - _self_
 
-worker: 0           # worker index (sampler seed = study.seed + worker)
+worker: 0           # worker index (each trial's sampler seed: study.seed, worker, trial position)
 
 hydra:
   run:
-    dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/studies/${study.name}/logs/${now:%Y-%m-%d_%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
+    dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/studies/${wb_name:${study.name},study.name}/logs/${now:%Y-%m-%d_%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
   sweep:
-    dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/studies/${study.name}/logs/${now:%Y-%m-%d_%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
-    subdir: worker=${worker}
+    dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/studies/${wb_name:${study.name},study.name}/logs/${now:%Y-%m-%d_%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
+    subdir: worker=${wb_name:${worker},worker}
   job:
     chdir: false
   job_logging:

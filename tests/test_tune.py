@@ -53,9 +53,15 @@ def test_a_study_runs_and_a_restart_continues_its_trial_count(study):
     assert "5 of 8 trials finished" in second.stdout + second.stderr
     ds = xr.load_dataset(exp / "studies" / "s" / "trials.nc")
     assert ds.sizes["trial"] == 8 and list(ds["trial"].values) == list(range(8))
-    # the restart proposes new settings (its sampler seed differs), not a replay
+    # the restart proposes new settings, not a replay: every trial has its own seed, a
+    # function of the study seed, the worker and the trial's position only
     assert len({round(float(a), 12) for a in ds["param_alpha"].values}) == 8
-    assert len(set(ds["sampler_seed"].values)) == 2
+    assert len(set(ds["sampler_seed"].values)) == 8
+    assert list(ds["ordinal"].values) == list(range(8))
+    np.testing.assert_array_equal(ds5["sampler_seed"], ds["sampler_seed"][:5])
+    # trial 0 is the paper's defaults
+    assert bool(ds["defaults"][0]) and not ds["defaults"][1:].any()
+    assert ds["overrides"].values[0].startswith("filter.alpha=0.05 filter.rho=0.95 ")
 
 
 def test_export_has_the_trials_metrics_and_held_out_numbers(study):
@@ -99,6 +105,9 @@ def test_export_has_the_trials_metrics_and_held_out_numbers(study):
     assert float(h.sel(setting="tuned", split="train")) == pytest.approx(
         float(ds["objective_rmse"][best])
     )
+    # the defaults' training score is their trial's (trial 0), and the export beats it
+    assert float(h.sel(setting="default", split="train")) == float(ds["objective_rmse"][0])
+    assert best != 0 and float(ds["objective_rmse"][best]) < float(ds["objective_rmse"][0])
     for text in ("defaults (paper)", "best trial", "held-out (2 samples)"):
         assert text in second.stdout, text
     overrides = (folder / "best_overrides.txt").read_text().split()
@@ -185,7 +194,7 @@ def test_malformed_study_exits_2_with_one_sentence(tmp_path, args, msg):
     assert not list((tmp_path / "exp").rglob("study.db"))  # no study was created
 
 
-def test_default_space_is_the_issues_with_paper_defaults():
+def test_default_space_has_the_paper_defaults():
     cfg = composed()
     params = {p.name: p for p in parse_space(dict(cfg.study.space), cfg)}
     assert set(params) >= {

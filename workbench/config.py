@@ -29,13 +29,14 @@ SHOWCASE = ("S1", "S5", "S6")
 def _register_resolvers() -> None:
     """Resolvers of conf/config.yaml that keep output folders inside the experiments folder.
 
-    ``${wb_name:${sweep_name}}`` refuses a sweep name that is not a plain name (one sentence);
+    ``${wb_name:${sweep_name},sweep_name}`` refuses a setting that names a folder but is not a
+    plain name (one sentence naming the setting: ``sweep_name``, ``study.name``, ``worker``);
     ``${wb_path:${hydra.job.override_dirname}}`` makes a job folder's name safe (an override
     value such as ``model.name=../../x`` cannot climb out of the sweep folder). Registered on
     import, so launcher workers (joblib, submitit) that unpickle the entry point have them too.
     """
     if not OmegaConf.has_resolver("wb_name"):
-        OmegaConf.register_new_resolver("wb_name", lambda v: safe_name(v, "sweep_name"))
+        OmegaConf.register_new_resolver("wb_name", lambda v, what: safe_name(v, what))
     if not OmegaConf.has_resolver("wb_path"):
         OmegaConf.register_new_resolver("wb_path", path_component)
 

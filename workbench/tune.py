@@ -14,18 +14,61 @@ evaluated on the *held-out* samples (segments C and D); both numbers are stored 
 Trials run the primary filter only (no side-by-side variants, no smoother, no physics baseline,
 no diagnostics) — the quantity tuned is exactly the reported one.
 
-Storage: an SQLite file (``experiments/studies/<name>/study.db``) by default, resumed with
-``load_if_exists``; ``study.n_trials`` is the *total*: a stopped study started again continues
-until that many trials are finished. ``study.storage=journal`` uses an Optuna journal file,
-safe for several worker processes on one study::
+Storage: an SQLite file (``experiments/studies/<name>/study.db``) by default;
+``study.n_trials`` is the *total*: a stopped study started again continues until that many
+trials count (abandoned trials, below, do not). ``study.storage=journal`` uses an Optuna
+journal file, safe for several worker processes on one study::
 
     python -m workbench.tune -m worker=range(2) study.storage=journal hydra/launcher=joblib
 
-Each worker seeds its sampler with ``study.seed + worker`` (recorded on every trial).
+``study.name`` (and ``worker``) must be plain names: they become folder names, checked before
+Hydra creates its log folder.
+
+The defaults are trial 0: the process that creates a study enqueues the configured (paper's)
+settings as its first trial, so their training score comes from the study itself (a study
+begun without them gets them as its next trial; defaults outside the search space are
+evaluated beside the study instead). A tuned config is exported only if the best trial beats
+the defaults on the training objective (the RMSE; for two objectives the Pareto trial with the
+lowest RMSE): otherwise the summary says so, no ``tuned_<name>.yaml`` or ``best_overrides.txt``
+is written, and those an earlier run of the same study name wrote are removed (they would
+present settings this study does not support; only files carrying this module's header go).
+
+Reproducible resume: the sampler is re-seeded before every trial from (``study.seed``,
+``worker``, the trial's *position*), the position being the number of earlier trials that
+count (:class:`TrialSeededSampler`). With the history of completed trials the same, the
+trial at a position gets the same parameters in a resumed study as in an uninterrupted one.
+A trial is *abandoned* when it was stopped from outside: it failed without the objective's
+verdict (an ``error`` attribute: a refused setting or a diverged filter). That is a trial left
+RUNNING by a dead process (failed on resume), Ctrl-C, a storage fault. Abandoned trials stay in
+the study and in ``trials.nc`` (FAIL, with the reason) but do not count, and their position
+runs again: sampled again (same seed, same history, same parameters), or enqueued again when
+its parameters were given (the defaults). For one worker, a study stopped any number of times
+and resumed therefore has, position by position, the trials of the uninterrupted study: the
+same states, parameters, objective values, per-sample RMSE and intermediate values; trial
+numbers shift by the abandoned trials. Several workers interleave by timing, so their studies
+are not reproducible, only each trial's seed is.
+
+Owners: every trial records its process (host, pid, start time). On start, a RUNNING trial
+whose owner process on this host is gone (or is a zombie, or whose pid now belongs to a later
+process) is failed as abandoned; a live owner's trial (another worker) is left alone, and so is
+one owned by another host (with a warning: resume there). A RUNNING trial without an owner
+(begun by an older version) is failed once it is older than :data:`UNOWNED_GRACE_S`.
+
+Faults: bad settings, a damaged or unreadable ``study.db`` or journal, a full disk or a
+read-only folder (also as SQLite reports them) end the command with one sentence naming the
+file and what to do, exit code 2. Ctrl-C ends it with one line and exit code 130, after its
+running trial is marked abandoned. Two processes creating the same new SQLite study at once
+both succeed (the schema creation race is retried; SQLite waits 30 s for a lock). Every file
+written here is written atomically (``workbench.fsio``); ``study.db`` relies on SQLite's
+transactions, the journal on appends of whole lines (a partial last line of a dead writer is
+dropped under the journal's lock). After a failed append Optuna's journal lock file may stay
+behind; Optuna removes it after its grace period (30 s) on the next run. ``trials.nc`` is
+never read back, only rewritten.
 
 Export (``experiments/studies/<name>/``): ``trials.nc`` (trial x parameters, metrics, states,
-intermediate values, per-sample RMSE, and the held-out table), ``best_overrides.txt`` (a
-command line), ``summary.json``, the tuned configs ``experiments/studies/conf/filter/
+intermediate values, per-sample RMSE, positions, seeds, the abandoned reasons, and the
+held-out table), ``best_overrides.txt`` (a command line), ``summary.json`` (with
+``defaults_beaten`` and ``verdict``), the tuned configs ``experiments/studies/conf/filter/
 tuned_<name>.yaml`` and ``.../model/tuned_<name>.yaml`` (``python -m workbench
 filter=tuned_<name> model=tuned_<name>`` picks them up through the search path of
 ``conf/config.yaml``), and PNG figures (optimisation history, parameter importances, parallel
@@ -34,19 +77,27 @@ coordinates, contour, intermediate values; the Pareto front for two objectives).
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import math
+import os
+import random
+import socket
 import sys
 import time
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import hydra
 import numpy as np
+import optuna
 from omegaconf import DictConfig, OmegaConf
 
+from workbench.cli import INTERRUPTED
 from workbench.config import (
     conf_dir,
     estimation_config_from_cfg,
@@ -55,7 +106,18 @@ from workbench.config import (
     sensors_from_cfg,
     source_from_cfg,
 )
-from workbench.errors import ConfigError, WorkbenchError, close_matches
+from workbench.errors import ConfigError, StorageError, WorkbenchError, close_matches
+from workbench.fsio import (
+    atomic_write,
+    ensure_dir,
+    guarded,
+    is_storage_fault,
+    safe_name,
+    storage_sentence,
+    write_json_atomic,
+    write_netcdf_atomic,
+    write_text_atomic,
+)
 
 log = logging.getLogger("workbench")
 OBJECTIVES = {
@@ -327,15 +389,33 @@ def evaluate(cfg: DictConfig, samples: list[str], chunk: int, report=None) -> di
 
 
 def study_paths(name: str) -> tuple[Path, Path]:
-    """The study folder and the shared tuned-config folder."""
+    """The study folder and the shared tuned-config folder (the name must be a plain name)."""
     from workbench.results import experiments_dir
 
     root = experiments_dir() / "studies"
-    return root / name, root / "conf"
+    return root / safe_name(name, "study.name"), root / "conf"
+
+
+def storage_kind(st: DictConfig) -> str:
+    """The checked ``study.storage``: sqlite, journal or a storage URL."""
+    kind = str(st.storage)
+    if kind in ("sqlite", "journal") or "://" in kind:
+        return kind
+    raise ConfigError(f"study.storage must be sqlite, journal or a storage URL, got {kind!r}.")
+
+
+def storage_where(st: DictConfig, folder: Path) -> str:
+    """How the sentences of storage faults name the study's storage."""
+    kind = storage_kind(st)
+    if kind == "sqlite":
+        return f"the study database {str(folder / 'study.db')!r}"
+    if kind == "journal":
+        return f"the study journal {str(folder / 'study.journal')!r}"
+    return f"the study storage {kind!r}"
 
 
 def make_storage(st: DictConfig, folder: Path):
-    """The Optuna storage of a study config (SQLite file by default, or a journal file).
+    """Open the Optuna storage of a study config (SQLite file by default, or a journal file).
 
     Parameters
     ----------
@@ -346,21 +426,279 @@ def make_storage(st: DictConfig, folder: Path):
 
     Returns
     -------
-    str or optuna.storages.JournalStorage
+    optuna.storages.RDBStorage or optuna.storages.JournalStorage
+
+    Raises
+    ------
+    StorageError
+        The folder or the file cannot be created, or the journal is damaged.
     """
-    import optuna
-
-    kind = str(st.storage)
-    folder.mkdir(parents=True, exist_ok=True)
-    if kind == "sqlite":
-        return f"sqlite:///{(folder / 'study.db').resolve()}"
+    kind = storage_kind(st)
+    ensure_dir(folder)
     if kind == "journal":
-        from optuna.storages.journal import JournalFileBackend
+        return open_journal(folder / "study.journal")
+    return open_rdb(f"sqlite:///{(folder / 'study.db').resolve()}" if kind == "sqlite" else kind)
 
-        return optuna.storages.JournalStorage(JournalFileBackend(str(folder / "study.journal")))
-    if "://" in kind:
-        return kind
-    raise ConfigError(f"study.storage must be sqlite, journal or a storage URL, got {kind!r}.")
+
+def open_rdb(url: str, attempts: int = 8):
+    """An RDB storage, safe when several processes create the same new database at once.
+
+    Optuna creates the tables and stamps the schema version on first use; two processes doing
+    that together make the slower one fail (a unique constraint or "table already exists").
+    That race is retried with a short random backoff; SQLite connections wait up to 30 s for
+    a lock held by another process instead of failing at once.
+
+    Parameters
+    ----------
+    url : str
+        SQLAlchemy URL.
+    attempts : int
+        Tries before the race is reported.
+
+    Returns
+    -------
+    optuna.storages.RDBStorage
+    """
+    kwargs = {"connect_args": {"timeout": 30}} if url.startswith("sqlite") else {}
+    for i in range(attempts):
+        try:
+            return optuna.storages.RDBStorage(url, engine_kwargs=kwargs)
+        except Exception as exc:
+            if i == attempts - 1 or not _creation_race(exc):
+                raise
+            log.info("another process is creating the study storage: trying again")
+            time.sleep(0.05 * 2**i * (1 + random.random()))
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _creation_race(exc: BaseException) -> bool:
+    """Whether a storage failure is another process creating the same tables right now."""
+    import sqlalchemy.exc
+
+    for e in _chain(exc):
+        if isinstance(e, sqlalchemy.exc.IntegrityError):
+            return True
+        text = str(e).lower()
+        if isinstance(e, sqlalchemy.exc.OperationalError) and (
+            "already exists" in text or "locked" in text
+        ):
+            return True
+    return False
+
+
+def _chain(exc: BaseException | None):
+    """The exception and its causes, outermost first."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        yield exc
+        exc = exc.__cause__ or exc.__context__
+
+
+def open_journal(path: Path):
+    """A journal storage on ``path``, refusing a damaged file in one sentence.
+
+    Parameters
+    ----------
+    path : Path
+        The journal file (created if missing).
+
+    Returns
+    -------
+    optuna.storages.JournalStorage
+
+    Raises
+    ------
+    StorageError
+        The file cannot be created or read, or does not hold Optuna's log.
+    """
+    with guarded("open the study journal", path):
+        backend = _journal_backend_class()(str(path))
+        try:
+            storage = optuna.storages.JournalStorage(backend)
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
+            raise StorageError(
+                f"the study journal {str(path)!r} is damaged ({_first_line(exc)}); move it "
+                "away or pass a new study.name."
+            ) from exc
+        trim_partial_tail(path)  # only once the rest reads as Optuna's log
+    return storage
+
+
+def _storage_cause(exc: BaseException) -> OSError | None:
+    """The innermost full-disk or read-only fault in an exception's chain."""
+    for e in reversed(list(_chain(exc))):
+        if isinstance(e, OSError) and is_storage_fault(e):
+            return e
+    return None
+
+
+def _journal_backend_class():
+    """Optuna's journal file backend, stopping to write after its first failed write.
+
+    When an append fails (full disk, read-only folder) Optuna's lock file may stay behind, and
+    the next append of the same process (Optuna failing the trial) would wait for it, then try
+    to remove it again and again. Every later append of this process fails at once with the
+    first fault instead; the next run removes the stale lock after Optuna's grace period.
+    """
+    from optuna.storages.journal import JournalFileBackend
+
+    class FailFastJournalBackend(JournalFileBackend):
+        failed: OSError | None = None
+
+        def append_logs(self, logs) -> None:
+            if self.failed is not None:
+                f = self.failed
+                raise OSError(f.errno, f.strerror, f.filename)
+            try:
+                super().append_logs(logs)
+            except Exception as exc:
+                self.failed = _storage_cause(exc)
+                raise
+
+    return FailFastJournalBackend
+
+
+def trim_partial_tail(path: Path) -> bool:
+    """Drop a last journal line left without its newline by a writer that died mid-write.
+
+    Optuna never reads such a line (it is not a complete log entry), but the next entry
+    appended to it would make one damaged line of both. The check runs under the journal's
+    own lock, so a live writer is never cut.
+
+    Parameters
+    ----------
+    path : Path
+        The journal file.
+
+    Returns
+    -------
+    bool
+        Whether a partial line was removed.
+
+    Raises
+    ------
+    StorageError
+        The file holds no complete line at all (it is not a journal).
+    """
+    from optuna.storages.journal import JournalFileSymlinkLock
+
+    if not path.stat().st_size:
+        return False
+    lock = JournalFileSymlinkLock(str(path))
+    lock.acquire()
+    try:
+        data = path.read_bytes()
+        if data.endswith(b"\n"):
+            return False
+        keep = data.rfind(b"\n") + 1
+        if not keep:
+            raise StorageError(
+                f"the study journal {str(path)!r} is damaged (not one complete entry); move "
+                "it away or pass a new study.name."
+            )
+        os.truncate(path, keep)
+    finally:
+        lock.release()
+    log.warning(f"{path}: removed a partial last entry ({len(data) - keep} bytes) of a dead writer")
+    return True
+
+
+#: SQLite messages (lower case) and what they mean for the study database, one clause each.
+_DB_FAULTS = (
+    ("disk is full", "cannot be written: the disk is full (no space left on the device)"),
+    ("readonly database", "cannot be written: it or its folder is read-only"),
+    ("read-only", "cannot be written: it or its folder is read-only"),
+    ("unable to open database", "cannot be opened: its folder is missing or not writable"),
+    ("not a database", "is damaged or not an Optuna study database"),
+    ("malformed", "is damaged (truncated or overwritten)"),
+    ("disk i/o error", "cannot be read or written (disk I/O error)"),
+    ("locked", "stayed locked by another process for more than 30 s"),
+    ("no longer compatible", "was written by an incompatible Optuna version"),
+)
+_DAMAGED = "move it away or pass a new study.name"
+_RESUMABLE = "fix that and run the same command again to resume"
+
+
+def db_sentence(exc: BaseException, where: str) -> str:
+    """One sentence for a failure of the study's database (SQLite message mapped to a cause).
+
+    Parameters
+    ----------
+    exc : BaseException
+        The SQLAlchemy or Optuna storage error.
+    where : str
+        The storage named (:func:`storage_where`).
+
+    Returns
+    -------
+    str
+    """
+    msg = _root_message(exc)
+    low = msg.lower()
+    for needle, clause in _DB_FAULTS:
+        if needle in low:
+            todo = _DAMAGED if "damaged" in clause or "incompatible" in clause else _RESUMABLE
+            return f"{where} {clause}; {todo}."
+    return f"{where} failed ({msg}); {_DAMAGED}."
+
+
+def _root_message(exc: BaseException) -> str:
+    """The first line of the innermost database message of an exception chain."""
+    chain = list(_chain(exc))
+    for e in reversed(chain):
+        orig = getattr(e, "orig", None)
+        if orig is not None:
+            return _first_line(orig)
+    return _first_line(chain[-1])
+
+
+def _first_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).strip().splitlines()[:1]).strip() or type(exc).__name__
+    return text.rstrip(".")
+
+
+@contextmanager
+def storage_faults(where: str) -> Iterator[None]:
+    """Turn failures of the study storage or the file system into one :class:`StorageError`.
+
+    Parameters
+    ----------
+    where : str
+        The storage named in the sentence (:func:`storage_where`).
+    """
+    try:
+        yield
+    except WorkbenchError:
+        raise
+    except Exception as exc:
+        fault = storage_fault(exc, where)
+        if fault is None:
+            raise
+        raise fault from exc
+
+
+def storage_fault(exc: BaseException, where: str) -> StorageError | None:
+    """The :class:`StorageError` of a storage failure, or None for anything else (a bug).
+
+    A failure caused by a full disk or a read-only folder anywhere in its chain is that fault
+    (Optuna's journal lock, for one, reports a failed release instead of the full disk); the
+    innermost such cause is named. So is a database error anywhere in the chain (Optuna fails
+    an assertion when it cannot store a failed trial), mapped by :func:`db_sentence`.
+    """
+    import sqlalchemy.exc
+
+    cause = _storage_cause(exc)
+    if cause is not None:
+        path = str(cause.filename or where)
+        if ".journal.lock" in path:  # Optuna's lock files of the journal: name the journal
+            path = path.split(".lock", 1)[0]
+        return StorageError(storage_sentence(cause, "write", path))
+    db_errors = (optuna.exceptions.StorageInternalError, sqlalchemy.exc.SQLAlchemyError)
+    for e in _chain(exc):  # Optuna may raise its own error while handling the database's
+        if isinstance(e, db_errors) or "no longer compatible" in str(e):
+            return StorageError(db_sentence(e, where))
+    return None
 
 
 def make_sampler(st: DictConfig, seed: int):
@@ -377,8 +715,6 @@ def make_sampler(st: DictConfig, seed: int):
     -------
     optuna.samplers.BaseSampler
     """
-    import optuna
-
     name = str(st.sampler)
     n0 = num(st, "n_startup_trials", int)
     if name == "tpe":
@@ -390,6 +726,386 @@ def make_sampler(st: DictConfig, seed: int):
     if name == "random":
         return optuna.samplers.RandomSampler(seed=seed)
     raise ConfigError(f"study.sampler must be one of {', '.join(SAMPLERS)}, got {name!r}.")
+
+
+def trial_seed(seed: int, worker: int, ordinal: int) -> int:
+    """The sampler seed of the trial at position ``ordinal`` of a worker (a 32-bit integer)."""
+    return int(np.random.SeedSequence([seed, worker, ordinal]).generate_state(1)[0])
+
+
+def reseed(sampler, seed: int) -> int:
+    """Seed every random state of a sampler and of the samplers inside it.
+
+    Parameters
+    ----------
+    sampler : optuna.samplers.BaseSampler
+        TPE, CMA-ES or random sampler (their random states: ``_rng``, ``_cma_rng``, and the
+        inner random sampler of the start-up trials).
+    seed : int
+        The seed.
+
+    Returns
+    -------
+    int
+        How many random states were seeded.
+
+    Raises
+    ------
+    RuntimeError
+        None was found (Optuna's samplers changed: resumes would not be reproducible).
+    """
+    n = _reseed_states(sampler, seed)
+    if not n:
+        raise RuntimeError(f"cannot re-seed the {type(sampler).__name__}: no random state found")
+    return n
+
+
+def _reseed_states(sampler, seed: int) -> int:
+    from optuna.samplers import BaseSampler
+    from optuna.samplers._lazy_random_state import LazyRandomState
+
+    n = 0
+    for value in vars(sampler).values():
+        if isinstance(value, LazyRandomState):
+            value.rng.seed(seed)
+            n += 1
+        elif isinstance(value, np.random.RandomState):
+            value.seed(seed)
+            n += 1
+        elif isinstance(value, BaseSampler):
+            n += _reseed_states(value, seed)
+    return n
+
+
+class TrialSeededSampler(optuna.samplers.BaseSampler):
+    """A sampler re-seeded before every trial from the study seed, the worker and the position.
+
+    A trial's *position* (``ordinal``) is the number of trials before it that count, the
+    abandoned ones left out (:func:`is_abandoned`). The wrapped sampler is seeded with
+    :func:`trial_seed` of it, so a study resumed after a kill proposes, position for position,
+    what the uninterrupted study proposed. CMA-ES also mixes the trial number into its seed: it
+    sees the trial numbered by its position. TPE sees the real number (it tells the trial apart
+    from the other running ones by it, its "constant liar"). Before anything is sampled the trial
+    records its owner process (:func:`owner_alive` uses it on resume), the worker, its position
+    and its seed.
+
+    Parameters
+    ----------
+    inner : optuna.samplers.BaseSampler
+        The sampler of the study config (:func:`make_sampler`).
+    seed : int
+        The study seed.
+    worker : int
+        The worker index.
+    owner : dict
+        This process (:func:`this_owner`).
+    """
+
+    def __init__(self, inner, seed: int, worker: int, owner: dict) -> None:
+        self.inner, self.seed, self.worker, self.owner = inner, seed, worker, owner
+        self._renumber = isinstance(inner, optuna.samplers.CmaEsSampler)
+        self._ordinal: dict[int, int] = {}
+
+    def _view(self, trial):
+        n = self._ordinal.get(trial._trial_id)
+        if not self._renumber or n is None or n == trial.number:
+            return trial
+        view = copy.copy(trial)
+        view.number = n
+        return view
+
+    def before_trial(self, study, trial) -> None:
+        """Re-seed the sampler for this trial's position and record the trial's owner."""
+        n = trial_ordinal(study, trial.number)
+        s = trial_seed(self.seed, self.worker, n)
+        self._ordinal[trial._trial_id] = n
+        reseed(self.inner, s)
+        attrs = {"owner": self.owner, "worker": self.worker, "ordinal": n, "sampler_seed": s}
+        for key, value in attrs.items():
+            study._storage.set_trial_user_attr(trial._trial_id, key, value)
+        self.inner.before_trial(study, self._view(trial))
+
+    def infer_relative_search_space(self, study, trial):
+        """The wrapped sampler's relative search space."""
+        return self.inner.infer_relative_search_space(study, self._view(trial))
+
+    def sample_relative(self, study, trial, search_space):
+        """The wrapped sampler's relative sample (the trial numbered by its position)."""
+        return self.inner.sample_relative(study, self._view(trial), search_space)
+
+    def sample_independent(self, study, trial, param_name, param_distribution):
+        """The wrapped sampler's independent sample (the trial numbered by its position)."""
+        return self.inner.sample_independent(
+            study, self._view(trial), param_name, param_distribution
+        )
+
+    def after_trial(self, study, trial, state, values) -> None:
+        """The wrapped sampler's bookkeeping after a trial."""
+        self.inner.after_trial(study, self._view(trial), state, values)
+        self._ordinal.pop(trial._trial_id, None)
+
+    def reseed_rng(self) -> None:
+        """Re-seed the wrapped sampler at random (Optuna calls it in forked workers)."""
+        self.inner.reseed_rng()
+
+
+def is_abandoned(trial) -> bool:
+    """Whether a trial was abandoned: failed without a verdict of the objective.
+
+    The objective fails a trial only with an ``error`` attribute (a setting the filter refuses,
+    or a diverged filter); every other failed trial was stopped from outside (a kill noticed on
+    resume, Ctrl-C, a storage fault) and does not count: its position is sampled again.
+    """
+    from optuna.trial import TrialState
+
+    return trial.state == TrialState.FAIL and "error" not in trial.user_attrs
+
+
+def trial_ordinal(study, number: int) -> int:
+    """The position of trial ``number``: trials numbered below it that are not abandoned."""
+    return sum(
+        1 for t in study.get_trials(deepcopy=False) if t.number < number and not is_abandoned(t)
+    )
+
+
+def _n_finished(study) -> int:
+    """Trials that count towards ``study.n_trials``: complete, pruned, failed by the objective."""
+    from optuna.trial import TrialState
+
+    done = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL)
+    return sum(1 for t in study.get_trials(deepcopy=False, states=done) if not is_abandoned(t))
+
+
+def _proc_stat(pid: int) -> tuple[str, str] | None:
+    """State and start time (clock ticks since boot) of a process, from ``/proc``."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = text[text.rfind(")") + 2 :].split()
+    return (fields[0], fields[19]) if len(fields) > 19 else None
+
+
+def this_owner() -> dict:
+    """The owner record of this process: host, pid and start time (tells a reused pid apart)."""
+    from workbench.results import now_iso
+
+    stat = _proc_stat(os.getpid())
+    return {
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+        "started": stat[1] if stat else None,
+        "since": now_iso(),
+    }
+
+
+def owner_alive(owner: dict) -> bool | None:
+    """Whether a trial's owner process is alive (None: it runs on another host, unknown).
+
+    Parameters
+    ----------
+    owner : dict
+        :func:`this_owner` of the process that ran the trial.
+
+    Returns
+    -------
+    bool or None
+        False for a process that has exited, is a zombie, or whose pid now belongs to a process
+        started at another time.
+    """
+    if owner.get("host") != socket.gethostname():
+        return None
+    pid = int(owner.get("pid") or -1)
+    if pid <= 0:
+        return False
+    if Path("/proc/self/stat").exists():
+        stat = _proc_stat(pid)
+        if stat is None or stat[0] in ("Z", "X"):
+            return False
+        return owner.get("started") in (None, stat[1])
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def abandon(study, trial, reason: str) -> bool:
+    """Mark a RUNNING trial FAIL as abandoned (False if another process finished it first)."""
+    from optuna.trial import TrialState
+
+    storage = study._storage
+    try:
+        storage.set_trial_user_attr(trial._trial_id, "abandoned", reason)
+        storage.set_trial_state_values(trial._trial_id, TrialState.FAIL)
+    except optuna.exceptions.UpdateFinishedTrialError:
+        return False
+    log.warning(f"trial {trial.number}: marked failed ({reason}); its position is run again")
+    return True
+
+
+#: A RUNNING trial without an owner (a study begun by an older version, or a trial created
+#: this instant by another worker) is taken as abandoned once it is this old.
+UNOWNED_GRACE_S = 120.0
+
+
+def reclaim_abandoned(study) -> list[int]:
+    """Fail the RUNNING trials whose owner process is dead (on this host).
+
+    A trial of a live process (another worker) is left alone, and so is one owned by a process
+    on another host, with a warning: that host must resume it.
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study.
+
+    Returns
+    -------
+    list of int
+        Numbers of the trials marked failed.
+    """
+    from datetime import datetime
+
+    from optuna.trial import TrialState
+
+    out = []
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        owner = t.user_attrs.get("owner")
+        if owner is None:
+            start = t.datetime_start
+            age = (datetime.now(start.tzinfo) - start).total_seconds() if start else 1e9
+            alive = age < UNOWNED_GRACE_S
+        else:
+            alive = owner_alive(owner)
+        if alive is None:
+            log.warning(
+                f"trial {t.number} runs on host {owner.get('host')} (pid {owner.get('pid')}): "
+                "left as it is; resume the study on that host if its process has died"
+            )
+        elif not alive:
+            who = f"pid {owner.get('pid')}" if owner else "no owner recorded"
+            if abandon(study, t, f"its process died ({who})"):
+                out.append(t.number)
+    return out
+
+
+def release_own(study, owner: dict, reason: str) -> None:
+    """Best effort: mark this process's RUNNING trials abandoned (Ctrl-C, a storage fault)."""
+    from optuna.trial import TrialState
+
+    try:
+        for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+            if _same_owner(t.user_attrs.get("owner"), owner):
+                abandon(study, t, reason)
+    except Exception:  # noqa: BLE001 - the storage may be what failed; a resume reclaims it
+        log.debug("could not mark the interrupted trial; a resume will", exc_info=True)
+
+
+def _same_owner(a: dict | None, b: dict) -> bool:
+    return bool(a) and all(a.get(k) == b.get(k) for k in ("host", "pid", "started"))
+
+
+def requeue_fixed(study) -> int:
+    """Enqueue again the given parameters (the defaults) of abandoned trials not yet re-run.
+
+    A sampled trial needs nothing: its position is sampled again with the same seed and the
+    same history, so it gets the same parameters. A trial whose parameters were given (the
+    defaults trial) would not, so they are enqueued again (with its user attributes).
+
+    Returns
+    -------
+    int
+        Trials enqueued.
+    """
+    trials = study.get_trials(deepcopy=False)
+    n = 0
+    for t in trials:
+        fixed = t.system_attrs.get("fixed_params")
+        if not fixed or not is_abandoned(t):
+            continue
+        if any(u.number > t.number and u.system_attrs.get("fixed_params") == fixed for u in trials):
+            continue
+        attrs = {k: t.user_attrs[k] for k in ("defaults",) if k in t.user_attrs}
+        study.enqueue_trial(fixed, user_attrs=attrs)
+        n += 1
+    return n
+
+
+def default_params(params: list[Param], base: DictConfig) -> dict | None:
+    """The configured (paper's) settings as Optuna parameters, or None outside the space.
+
+    Parameters
+    ----------
+    params : list of Param
+        The search space.
+    base : DictConfig
+        The experiment config (the conditions of conditional parameters).
+
+    Returns
+    -------
+    dict or None
+        Parameter name to default value; None when a default lies outside its range or choices
+        (the defaults are then evaluated beside the study, not as a trial).
+    """
+    out = {}
+    for p in params:
+        if p.when and any(str(_get(base, k)) != str(v) for k, v in p.when.items()):
+            continue
+        v = p.default
+        if p.type == "categorical":
+            ok = any(type(v) is type(c) and v == c for c in p.choices)
+        else:
+            ok = (
+                isinstance(v, int | float)
+                and not isinstance(v, bool)
+                and p.low <= v <= p.high
+                and (p.type == "float" or float(v).is_integer())
+            )
+        if not ok:
+            log.warning(
+                f"the default {p.key}={v!r} lies outside the search space of {p.name!r}: the "
+                "defaults are evaluated beside the study, not as its trial 0"
+            )
+            return None
+        out[p.name] = v
+    return out
+
+
+def enqueue_defaults(study, params: list[Param], base: DictConfig, created: bool) -> bool:
+    """Enqueue the defaults as the study's first trial (a new study, or one without them).
+
+    Only the process that created the study enqueues them into a new study (two processes
+    starting it together do not both); a study begun before the defaults were a trial gets them
+    as its next trial.
+
+    Returns
+    -------
+    bool
+        Whether they were enqueued.
+    """
+    fixed = default_params(params, base)
+    if fixed is None:
+        return False
+    trials = study.get_trials(deepcopy=False)
+    if not created and (
+        not trials or any(t.user_attrs.get("defaults") or t.params == fixed for t in trials)
+    ):
+        return False
+    study.enqueue_trial(fixed, user_attrs={"defaults": True})
+    return True
+
+
+def defaults_trial(study):
+    """The completed trial of the default settings, if any (finite objective values)."""
+    from optuna.trial import TrialState
+
+    for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
+        if t.user_attrs.get("defaults") and all(math.isfinite(v) for v in t.values):
+            return t
+    return None
 
 
 def make_pruner(st: DictConfig, multi: bool):
@@ -406,8 +1122,6 @@ def make_pruner(st: DictConfig, multi: bool):
     -------
     optuna.pruners.BasePruner
     """
-    import optuna
-
     name = str(st.pruner)
     if name not in PRUNERS:
         raise ConfigError(f"study.pruner must be one of {', '.join(PRUNERS)}, got {name!r}.")
@@ -428,6 +1142,263 @@ def _needed_history(cfg: DictConfig, params: list[Param]) -> float:
     return max(float(cfg.case.history_s), float(cfg.model.get("min_history_s", 0.0)), need)
 
 
+@dataclass(frozen=True)
+class Plan:
+    """A checked study config: everything a worker needs, validated before anything is written.
+
+    Attributes
+    ----------
+    name : str
+        Study name (a plain name).
+    st : DictConfig
+        The study config.
+    names : tuple of str
+        Objective names.
+    space : dict
+        The search space as configured (recorded in the study).
+    params : list of Param
+        The parsed search space.
+    train, test : list of str
+        Training and held-out samples.
+    chunk, n_total, worker, seed : int
+        Samples per batch, total trials, worker index, study seed.
+    base : DictConfig
+        The experiment config the trials start from.
+    """
+
+    name: str
+    st: DictConfig
+    names: tuple
+    space: dict
+    params: list
+    train: list
+    test: list
+    chunk: int
+    n_total: int
+    worker: int
+    seed: int
+    base: DictConfig
+
+    @property
+    def multi(self) -> bool:
+        """Two objectives."""
+        return len(self.names) > 1
+
+    @property
+    def spec(self) -> dict:
+        """What a resumed study must share with the stored one."""
+        return {
+            "space": self.space,
+            "objective": str(self.st.objective),
+            "train": self.train,
+            "test": self.test,
+            "history_s": float(self.base.case.history_s),
+        }
+
+
+def plan_study(cfg: DictConfig) -> Plan:
+    """Check the ``tune`` configuration (one sentence for the first bad setting).
+
+    Parameters
+    ----------
+    cfg : DictConfig
+        The composed ``tune`` configuration.
+
+    Returns
+    -------
+    Plan
+
+    Raises
+    ------
+    ConfigError
+        A bad setting; nothing has been written.
+    """
+    from workbench.data.cases import select_samples
+
+    st = cfg.study
+    name = safe_name(st.name, "study.name")
+    if str(st.objective) not in OBJECTIVES:
+        raise ConfigError(
+            f"study.objective must be one of {', '.join(OBJECTIVES)}, got {st.objective!r}."
+        )
+    names = OBJECTIVES[str(st.objective)]
+    if str(st.sampler) not in SAMPLERS:
+        raise ConfigError(
+            f"study.sampler must be one of {', '.join(SAMPLERS)}, got {st.sampler!r}."
+        )
+    make_pruner(st, len(names) > 1)
+    storage_kind(st)
+    space = OmegaConf.to_container(st.space, resolve=True) if st.get("space") else {}
+    params = parse_space(space, cfg)  # type: ignore[arg-type]
+    train = [s.sample for s in select_samples(_selection(st.train))]
+    test = [s.sample for s in select_samples(_selection(st.test))]
+    if set(train) & set(test):
+        raise ConfigError("study.train and study.test share samples; the test must be held out.")
+    chunk, n_total = num(st, "chunk", int), num(st, "n_trials", int)
+    if chunk < 1 or n_total < 1:
+        raise ConfigError("study.chunk and study.n_trials must be positive integers.")
+    seed, worker = num(st, "seed", int), num(cfg, "worker", int)
+    if seed < 0 or worker < 0:
+        raise ConfigError(f"study.seed and worker must be >= 0, got {seed} and {worker}.")
+    base = with_values(cfg, {"case.history_s": _needed_history(cfg, params)})
+    estimation_config_from_cfg(base)  # the defaults themselves must be valid
+    return Plan(name, st, names, space, params, train, test, chunk, n_total, worker, seed, base)  # type: ignore[arg-type]
+
+
+def open_study(plan: Plan, storage, owner: dict):
+    """Create the study, or load it if it exists (safe when processes start it together).
+
+    Parameters
+    ----------
+    plan : Plan
+        The checked config.
+    storage : optuna.storages.BaseStorage
+        Its storage.
+    owner : dict
+        This process (:func:`this_owner`).
+
+    Returns
+    -------
+    (optuna.Study, bool)
+        The study and whether this process created it.
+
+    Raises
+    ------
+    ConfigError
+        The study exists with another search space, objective or split.
+    """
+    inner = make_sampler(plan.st, plan.seed)
+    kw = {
+        "study_name": plan.name,
+        "storage": storage,
+        "sampler": TrialSeededSampler(inner, plan.seed, plan.worker, owner),
+        "pruner": make_pruner(plan.st, plan.multi),
+    }
+    try:
+        study = optuna.create_study(directions=["minimize"] * len(plan.names), **kw)
+        created = True
+    except optuna.exceptions.DuplicatedStudyError:
+        study, created = optuna.load_study(**kw), False
+    spec = json.loads(json.dumps(plan.spec))
+    old = study.user_attrs.get("spec")
+    if old is not None and old != spec:
+        raise ConfigError(
+            f"study {plan.name!r} exists with a different search space, objective or split; "
+            "use another study.name (or delete its folder)."
+        )
+    if old is None:
+        study.set_user_attr("spec", spec)
+    return study, created
+
+
+class _TrialFailed(Exception):
+    """The objective's verdict on a trial: the setting failed (recorded as ``error``)."""
+
+
+def make_objective(plan: Plan):
+    """The Optuna objective of a plan: sample, score on the training samples, record.
+
+    A setting the workbench refuses fails its trial (``error`` attribute, the study goes on); a
+    storage fault stops the study (the trial is abandoned and run again on resume).
+    """
+
+    def objective(trial):
+        try:
+            return _score(trial, plan)
+        except (optuna.TrialPruned, _TrialFailed):
+            raise
+        except BaseException as exc:  # Ctrl-C, a storage fault: stopped from outside
+            _mark_abandoned(trial, exc)
+            raise
+
+    return objective
+
+
+def _score(trial, plan: Plan):
+    """Sample a trial's settings, score them on the training samples, record the metrics."""
+    t0 = time.perf_counter()
+    values = suggest(trial, plan.params, plan.base)
+    trial.set_user_attr("overrides", overrides_string(values))
+    try:
+        m = evaluate(with_values(plan.base, values), plan.train, plan.chunk, _reporter(trial, plan))
+    except optuna.TrialPruned:
+        log.info(f"trial {trial.number}: pruned [{time.perf_counter() - t0:.1f} s]")
+        raise
+    except WorkbenchError as exc:
+        if isinstance(exc, StorageError):
+            raise
+        trial.set_user_attr("error", str(exc))
+        log.warning(f"trial {trial.number}: failed - {exc}")
+        raise _TrialFailed(str(exc)) from exc
+    return _record(trial, plan, values, m)
+
+
+def _mark_abandoned(trial, exc: BaseException) -> None:
+    """Best effort: record why a trial stopped from outside (Optuna then fails it)."""
+    try:
+        trial.set_user_attr("abandoned", _stop_reason(exc))
+    except Exception:  # noqa: BLE001 - the storage may be what failed
+        log.debug("could not record why the trial stopped", exc_info=True)
+
+
+def _reporter(trial, plan: Plan):
+    """``report(mean_so_far, n_done)`` of a trial: intermediate values and median pruning."""
+
+    def report(value, n_done):
+        if plan.multi:
+            return
+        trial.report(value, n_done)
+        if trial.should_prune():
+            trial.set_user_attr("pruned_after_samples", n_done)
+            raise optuna.TrialPruned()
+
+    return report
+
+
+def _record(trial, plan: Plan, values: dict, m: dict):
+    """Store a scored trial's metrics and return its objective value(s)."""
+    trial.set_user_attr("per_sample", m["per_sample"])
+    trial.set_user_attr("refreshes", m["refreshes"])
+    trial.set_user_attr("wall_s", m["wall_s"])
+    if not math.isfinite(m["rmse"]):
+        trial.set_user_attr("error", "the filter diverged (non-finite RMSE)")
+        log.warning(f"trial {trial.number}: diverged")
+        return tuple(float("nan") for _ in plan.names) if plan.multi else float("nan")
+    vals = tuple(m[k] for k in plan.names)
+    log.info(
+        f"trial {trial.number}: "
+        + ", ".join(f"{k} {v:.4g}" for k, v in zip(plan.names, vals, strict=True))
+        + f" ({overrides_string(values, 4)}) [{m['wall_s']:.1f} s]"
+    )
+    return vals if plan.multi else vals[0]
+
+
+def _stop_at(n_total: int):
+    """Callback: stop once ``n_total`` trials count (abandoned ones do not)."""
+
+    def callback(study, trial):  # noqa: ARG001 - Optuna's signature
+        if _n_finished(study) >= n_total:
+            study.stop()
+
+    return callback
+
+
+def optimize(study, plan: Plan) -> None:
+    """Run trials in this worker until the study has ``plan.n_total`` trials that count."""
+    if _n_finished(study) >= plan.n_total:
+        return
+    requeue_fixed(study)
+    st = plan.st
+    study.optimize(
+        make_objective(plan),
+        n_trials=None,
+        timeout=None if st.get("timeout_s") is None else float(st.timeout_s),
+        callbacks=[_stop_at(plan.n_total)],
+        catch=(_TrialFailed,),
+        gc_after_trial=False,
+    )
+
+
 def run_study(cfg: DictConfig) -> dict:
     """Run (or continue) the configured study in this worker, then evaluate and export.
 
@@ -440,158 +1411,63 @@ def run_study(cfg: DictConfig) -> dict:
     -------
     dict
         The summary (best trial, held-out table, paths).
+
+    Raises
+    ------
+    ConfigError
+        A bad setting (nothing written).
+    StorageError
+        The study's storage or an export file cannot be read or written (one sentence).
+    KeyboardInterrupt
+        Ctrl-C; this process's running trial is marked abandoned first.
     """
-    import optuna
-
-    from workbench.data.cases import select_samples
-
-    st = cfg.study
-    if str(st.objective) not in OBJECTIVES:
-        raise ConfigError(
-            f"study.objective must be one of {', '.join(OBJECTIVES)}, got {st.objective!r}."
-        )
-    names = OBJECTIVES[str(st.objective)]
-    multi = len(names) > 1
-    if str(st.sampler) not in SAMPLERS:
-        raise ConfigError(
-            f"study.sampler must be one of {', '.join(SAMPLERS)}, got {st.sampler!r}."
-        )
-    make_pruner(st, multi)  # validates before anything is written
-    space = OmegaConf.to_container(st.space, resolve=True) if st.get("space") else {}
-    params = parse_space(space, cfg)  # type: ignore[arg-type]
-    train = [s.sample for s in select_samples(_selection(st.train))]
-    test = [s.sample for s in select_samples(_selection(st.test))]
-    if set(train) & set(test):
-        raise ConfigError("study.train and study.test share samples; the test must be held out.")
-    chunk = num(st, "chunk", int)
-    n_total = num(st, "n_trials", int)
-    if chunk < 1 or n_total < 1:
-        raise ConfigError("study.chunk and study.n_trials must be positive integers.")
-    worker = num(cfg, "worker", int)
-    base = with_values(cfg, {"case.history_s": _needed_history(cfg, params)})
-    estimation_config_from_cfg(base)  # the defaults themselves must be valid
-    folder, conf_out = study_paths(str(st.name))
-    storage = make_storage(st, folder)
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    plan = plan_study(cfg)
+    folder, conf_out = study_paths(plan.name)
+    optuna.logging.set_verbosity(optuna.logging.ERROR)  # trial outcomes are logged here
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
-    # a distinct, recorded seed per worker and per (re)start: a restarted study must not
-    # replay its first random trials
-    probe = optuna.create_study(
-        study_name=str(st.name),
-        storage=storage,
-        load_if_exists=True,
-        directions=["minimize"] * len(names),
-    )
-    seed = num(st, "seed", int) + 1000 * worker + _n_finished(probe)
-    study = optuna.create_study(
-        study_name=str(st.name),
-        storage=storage,
-        load_if_exists=True,
-        directions=["minimize"] * len(names),
-        sampler=make_sampler(st, seed),
-        pruner=make_pruner(st, multi),
-    )
-    spec = {
-        "space": space,
-        "objective": str(st.objective),
-        "train": train,
-        "test": test,
-        "history_s": float(base.case.history_s),
-    }
-    old = study.user_attrs.get("spec")
-    if old is not None and old != json.loads(json.dumps(spec)):
-        raise ConfigError(
-            f"study {st.name!r} exists with a different search space, objective or split; "
-            "use another study.name (or delete its folder)."
-        )
-    study.set_user_attr("spec", spec)
-    done = _n_finished(study)
-    log.info(
-        f"study {st.name!r} ({_storage_label(storage)}): {done} of {n_total} trials finished; "
-        f"worker {worker}, sampler {st.sampler} (seed {seed}), train {len(train)} samples, "
-        f"held-out {len(test)}"
-    )
-
-    def objective(trial):
-        t0 = time.perf_counter()
-        values = suggest(trial, params, base)
-        trial.set_user_attr("overrides", overrides_string(values))
-        trial.set_user_attr("worker", worker)
-        trial.set_user_attr("sampler_seed", seed)
-
-        def report(value, n_done):
-            if multi:
-                return
-            trial.report(value, n_done)
-            if trial.should_prune():
-                trial.set_user_attr("pruned_after_samples", n_done)
-                raise optuna.TrialPruned()
-
-        try:
-            m = evaluate(with_values(base, values), train, chunk, report)
-        except optuna.TrialPruned:
-            log.info(f"trial {trial.number}: pruned [{time.perf_counter() - t0:.1f} s]")
-            raise
-        except WorkbenchError as exc:
-            trial.set_user_attr("error", str(exc))
-            log.warning(f"trial {trial.number}: failed - {exc}")
-            raise
-        trial.set_user_attr("per_sample", m["per_sample"])
-        trial.set_user_attr("refreshes", m["refreshes"])
-        trial.set_user_attr("wall_s", m["wall_s"])
-        if not math.isfinite(m["rmse"]):
-            trial.set_user_attr("error", "the filter diverged (non-finite RMSE)")
-            log.warning(f"trial {trial.number}: diverged")
-            return tuple(float("nan") for _ in names) if multi else float("nan")
-        vals = tuple(m[k] for k in names)
+    owner = this_owner()
+    with storage_faults(storage_where(plan.st, folder)):
+        study, created = open_study(plan, make_storage(plan.st, folder), owner)
+        reclaim_abandoned(study)
+        if enqueue_defaults(study, plan.params, plan.base, created):
+            log.info("the default (paper) settings are enqueued as the next trial")
         log.info(
-            f"trial {trial.number}: "
-            + ", ".join(f"{k} {v:.4g}" for k, v in zip(names, vals, strict=True))
-            + f" ({overrides_string(values, 4)}) [{m['wall_s']:.1f} s]"
+            f"study {plan.name!r} ({storage_kind(plan.st)} storage): {_n_finished(study)} of "
+            f"{plan.n_total} trials finished; worker {plan.worker}, sampler {plan.st.sampler} "
+            f"(seed {plan.seed}, re-seeded per trial), train {len(plan.train)} samples, "
+            f"held-out {len(plan.test)}"
         )
-        return vals if multi else vals[0]
-
-    from optuna.study import MaxTrialsCallback
-    from optuna.trial import TrialState
-
-    if done < n_total:
-        study.optimize(
-            objective,
-            n_trials=None,
-            timeout=None if st.get("timeout_s") is None else float(st.timeout_s),
-            callbacks=[
-                MaxTrialsCallback(
-                    n_total, states=(TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL)
-                )
-            ],
-            catch=(WorkbenchError,),
-            gc_after_trial=False,
+        try:
+            optimize(study, plan)
+        except BaseException as exc:
+            release_own(study, owner, _stop_reason(exc))
+            raise
+        summary = held_out(
+            study, plan.params, plan.base, plan.train, plan.test, plan.chunk, plan.names
         )
-    summary = held_out(study, params, base, train, test, chunk, names)
-    paths = export(study, params, summary, folder, conf_out, base, names, bool(st.plots))
+        paths = export(
+            study,
+            plan.params,
+            summary,
+            folder,
+            conf_out,
+            plan.base,
+            plan.names,
+            bool(plan.st.plots),
+        )
     summary["paths"] = {k: str(v) for k, v in paths.items()}
-    from workbench.fsio import write_json_atomic
-
     write_json_atomic(summary, folder / "summary.json")
     return summary
 
 
+def _stop_reason(exc: BaseException) -> str:
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted (Ctrl-C)"
+    return f"stopped by {type(exc).__name__}: {_first_line(exc)}"
+
+
 def _selection(sel):
     return OmegaConf.to_container(sel) if not isinstance(sel, str | int) else sel
-
-
-def _storage_label(storage) -> str:
-    return storage if isinstance(storage, str) else "journal file"
-
-
-def _n_finished(study) -> int:
-    from optuna.trial import TrialState
-
-    return len(
-        study.get_trials(
-            deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL)
-        )
-    )
 
 
 def best_trial(study, names: tuple[str, ...]):
@@ -617,10 +1493,12 @@ def best_trial(study, names: tuple[str, ...]):
 
 
 def held_out(study, params, base, train, test, chunk, names) -> dict:
-    """Evaluate the best trial and the default (paper) settings on the train and test samples.
+    """Evaluate the best trial and the default (paper) settings; decide whether to export.
 
-    Cached in the study's user attributes (keyed by the best trial and the test samples), so
-    a re-export does not recompute.
+    The defaults' training score is their trial's (trial 0 of a new study); only when the
+    defaults are outside the search space, or their trial did not complete, are they evaluated
+    here. Cached in the study's user attributes (keyed by the best trial, the defaults trial
+    and the test samples), so a re-export does not recompute.
 
     Parameters
     ----------
@@ -640,8 +1518,9 @@ def held_out(study, params, base, train, test, chunk, names) -> dict:
     Returns
     -------
     dict
-        Summary with ``heldout`` (mean RMSE per setting and split), the best trial, its
-        settings and override string.
+        Summary with ``heldout`` (mean RMSE per setting and split), the best trial and its
+        settings, ``defaults_beaten`` (the best trial's training RMSE is below the defaults')
+        and ``verdict``; ``best_overrides`` only when the defaults are beaten.
     """
     from optuna.trial import TrialState
 
@@ -651,6 +1530,7 @@ def held_out(study, params, base, train, test, chunk, names) -> dict:
         "study": study.study_name,
         "n_trials": len(study.trials),
         "n_complete": len(complete),
+        "n_abandoned": sum(is_abandoned(t) for t in study.trials),
         "objectives": list(names),
         "train": train,
         "test": test,
@@ -658,7 +1538,7 @@ def held_out(study, params, base, train, test, chunk, names) -> dict:
     if not complete:
         log.warning("no completed trial yet: nothing to evaluate on the held-out samples")
         return out
-    best = best_trial(study, names)
+    best, dtrial = best_trial(study, names), defaults_trial(study)
     tuned = _values_of(best, params, base)
     defaults = {
         p.key: p.default
@@ -666,39 +1546,69 @@ def held_out(study, params, base, train, test, chunk, names) -> dict:
         if not p.when or all(str(_get(base, k)) == str(v) for k, v in p.when.items())
     }
     cached = study.user_attrs.get("heldout")
-    key = {"best": best.number, "test": test}
+    key = {"best": best.number, "defaults": dtrial.number if dtrial else None, "test": test}
     if cached and cached.get("key") == key:
         table = cached["table"]
     else:
         log.info(
             f"held-out evaluation of trial {best.number} and of the defaults on {len(test)} samples"
         )
-        table = {
-            "tuned": {
-                "train": best.user_attrs.get("per_sample", {}),
-                "test": evaluate(with_values(base, tuned), test, chunk)["per_sample"],
-            },
-            "default": {
-                "train": evaluate(with_values(base, defaults), train, chunk)["per_sample"],
-                "test": evaluate(with_values(base, defaults), test, chunk)["per_sample"],
-            },
-        }
+        table = _heldout_table(best, dtrial, tuned, defaults, base, train, test, chunk)
         study.set_user_attr("heldout", {"key": key, "table": table})
+    heldout = {
+        s: {sp: float(np.mean(list(v.values()))) for sp, v in d.items()} for s, d in table.items()
+    }
+    d_obj = dtrial.values[0] if dtrial else heldout["default"]["train"]
+    beaten = best.values[0] < d_obj
     out.update(
         {
             "best_trial": best.number,
             "best_values": dict(zip(names, best.values, strict=True)),
             "best_settings": tuned,
-            "best_overrides": overrides_string(tuned),
             "default_settings": defaults,
-            "heldout": {
-                s: {sp: float(np.mean(list(v.values()))) for sp, v in d.items()}
-                for s, d in table.items()
-            },
+            "defaults_trial": dtrial.number if dtrial else None,
+            "defaults_objective": d_obj,
+            "defaults_beaten": beaten,
+            "verdict": _verdict(best, d_obj, beaten, names[0]),
+            "heldout": heldout,
             "heldout_per_sample": table,
         }
     )
+    if beaten:
+        out["best_overrides"] = overrides_string(tuned)
     return out
+
+
+def _heldout_table(best, dtrial, tuned, defaults, base, train, test, chunk) -> dict:
+    """Per-sample RMSE of the best and the default settings on the train and test samples."""
+    tuned_test = evaluate(with_values(base, tuned), test, chunk)["per_sample"]
+    if dtrial is not None:
+        d_train = dtrial.user_attrs.get("per_sample", {})
+        d_test = tuned_test if dtrial.number == best.number else None
+    else:
+        d_train = evaluate(with_values(base, defaults), train, chunk)["per_sample"]
+        d_test = None
+    if d_test is None:
+        d_test = evaluate(with_values(base, defaults), test, chunk)["per_sample"]
+    return {
+        "tuned": {"train": best.user_attrs.get("per_sample", {}), "test": tuned_test},
+        "default": {"train": d_train, "test": d_test},
+    }
+
+
+def _verdict(best, d_obj: float, beaten: bool, objective: str) -> str:
+    """One sentence: whether the best trial beats the defaults on the training objective."""
+    b = best.values[0]
+    if beaten:
+        return (
+            f"trial {best.number} beats the defaults on the training samples ({objective} "
+            f"{b:.4f} < {d_obj:.4f}): tuned config exported."
+        )
+    return (
+        f"no trial beats the defaults on the training samples (best: trial {best.number}, "
+        f"{objective} {b:.4f} >= defaults {d_obj:.4f}): no tuned config exported; run more "
+        "trials (a larger study.n_trials resumes the study)."
+    )
 
 
 def _values_of(trial, params, base) -> dict:
@@ -707,7 +1617,11 @@ def _values_of(trial, params, base) -> dict:
 
 
 def export(study, params, summary, folder: Path, conf_out: Path, base, names, plots: bool):
-    """Write trials.nc, best_overrides.txt, the tuned configs and the figures.
+    """Write trials.nc, the figures and, if the defaults are beaten, the tuned settings.
+
+    The tuned configs and ``best_overrides.txt`` are written only when the best trial beats the
+    defaults on the training objective; otherwise the ones a previous run of this study name
+    wrote are removed (they would present settings this study does not support).
 
     Parameters
     ----------
@@ -733,9 +1647,23 @@ def export(study, params, summary, folder: Path, conf_out: Path, base, names, pl
     dict
         Name to path of every file written.
     """
+    paths = {"trials": folder / "trials.nc"}
+    write_netcdf_atomic(trials_dataset(study, params, summary, base, names), paths["trials"])
+    if summary.get("defaults_beaten"):
+        paths.update(write_tuned(study.study_name, summary, folder, conf_out, base))
+    else:
+        summary["removed"] = [
+            str(p) for p in remove_stale_tuned(study.study_name, folder, conf_out)
+        ]
+    if plots:
+        paths.update(save_plots(study, folder / "plots", names))
+    return paths
+
+
+def trials_dataset(study, params, summary, base, names):
+    """The study as an :class:`xarray.Dataset` (trial x parameters, metrics, held-out table)."""
     import xarray as xr
 
-    from workbench.fsio import write_netcdf_atomic, write_text_atomic
     from workbench.results import git_state, now_iso
 
     trials = study.get_trials(deepcopy=False)
@@ -755,7 +1683,7 @@ def export(study, params, summary, folder: Path, conf_out: Path, base, names, pl
         "sampler_seed": (
             "trial",
             np.array([t.user_attrs.get("sampler_seed", -1) for t in trials]),
-            {"long_name": "seed of the worker's sampler"},
+            {"long_name": "sampler seed of the trial (study seed, worker, ordinal)"},
         ),
         "overrides": (
             "trial",
@@ -765,7 +1693,22 @@ def export(study, params, summary, folder: Path, conf_out: Path, base, names, pl
         "error": (
             "trial",
             np.array([t.user_attrs.get("error", "") for t in trials]),
-            {"long_name": "why a trial failed"},
+            {"long_name": "why the objective failed the trial"},
+        ),
+        "abandoned": (
+            "trial",
+            np.array([_abandoned_reason(t) for t in trials]),
+            {"long_name": "why the trial was abandoned (it does not count; its position re-ran)"},
+        ),
+        "ordinal": (
+            "trial",
+            np.array([t.user_attrs.get("ordinal", -1) for t in trials]),
+            {"long_name": "position among the trials that count (seeds the sampler)"},
+        ),
+        "defaults": (
+            "trial",
+            np.array([bool(t.user_attrs.get("defaults")) for t in trials]),
+            {"long_name": "the trial of the default (paper) settings"},
         ),
         "wall_s": (
             "trial",
@@ -872,30 +1815,68 @@ def export(study, params, summary, folder: Path, conf_out: Path, base, names, pl
             "config_yaml": OmegaConf.to_yaml(base),
         }
     )
-    paths = {"trials": folder / "trials.nc"}
-    write_netcdf_atomic(ds, paths["trials"])
-    if "best_settings" in summary:
-        tuned = with_values(base, summary["best_settings"])
-        label = f"tuned_{study.study_name}"
-        OmegaConf.update(tuned, "model.name", label, merge=False)
-        # the study's history (long windows, threshold calibration) travels with the model
-        hist = max(float(tuned.case.history_s), float(tuned.model.get("min_history_s", 0)))
-        OmegaConf.update(tuned, "model.min_history_s", hist, merge=False)
-        for group in ("filter", "model"):
-            path = conf_out / group / f"{label}.yaml"
-            text = (
-                f"# Tuned by `python -m workbench.tune` (study {study.study_name}, trial "
-                f"{summary['best_trial']}, {now_iso()}); use filter={label} model={label}.\n"
-                f"# Held-out RMSE: tuned {summary['heldout']['tuned']['test']:.4f}, default "
-                f"{summary['heldout']['default']['test']:.4f}.\n" + OmegaConf.to_yaml(tuned[group])
-            )
-            write_text_atomic(path, text)
-            paths[f"tuned_{group}"] = path
-        paths["overrides"] = folder / "best_overrides.txt"
-        write_text_atomic(paths["overrides"], summary["best_overrides"] + "\n")
-    if plots:
-        paths.update(save_plots(study, folder / "plots", names))
+    return ds
+
+
+def _abandoned_reason(trial) -> str:
+    if not is_abandoned(trial):
+        return ""
+    return str(trial.user_attrs.get("abandoned", "stopped from outside the objective"))
+
+
+def _tuned_header(name: str) -> str:
+    return f"# Tuned by `python -m workbench.tune` (study {name}, trial "
+
+
+def write_tuned(name: str, summary: dict, folder: Path, conf_out: Path, base) -> dict:
+    """Write the tuned filter and model configs and ``best_overrides.txt`` (atomically)."""
+    from workbench.results import now_iso
+
+    paths = {}
+    tuned = with_values(base, summary["best_settings"])
+    label = f"tuned_{name}"
+    OmegaConf.update(tuned, "model.name", label, merge=False)
+    # the study's history (long windows, threshold calibration) travels with the model
+    hist = max(float(tuned.case.history_s), float(tuned.model.get("min_history_s", 0)))
+    OmegaConf.update(tuned, "model.min_history_s", hist, merge=False)
+    for group in ("filter", "model"):
+        path = conf_out / group / f"{label}.yaml"
+        text = (
+            f"{_tuned_header(name)}{summary['best_trial']}, {now_iso()}); use filter={label} "
+            f"model={label}.\n# Held-out RMSE: tuned {summary['heldout']['tuned']['test']:.4f}, "
+            f"default {summary['heldout']['default']['test']:.4f}.\n"
+            + OmegaConf.to_yaml(tuned[group])
+        )
+        write_text_atomic(path, text)
+        paths[f"tuned_{group}"] = path
+    paths["overrides"] = folder / "best_overrides.txt"
+    write_text_atomic(paths["overrides"], summary["best_overrides"] + "\n")
     return paths
+
+
+def remove_stale_tuned(name: str, folder: Path, conf_out: Path) -> list[Path]:
+    """Remove the tuned configs and ``best_overrides.txt`` an earlier run of ``name`` wrote.
+
+    Only files this module wrote are removed: a tuned config must start with its header.
+
+    Returns
+    -------
+    list of Path
+        The files removed.
+    """
+    out = []
+    for path in [conf_out / g / f"tuned_{name}.yaml" for g in ("filter", "model")]:
+        with guarded("read", path):
+            ours = path.is_file() and path.read_text().startswith(_tuned_header(name))
+        if ours:
+            out.append(path)
+    if (folder / "best_overrides.txt").is_file():
+        out.append(folder / "best_overrides.txt")
+    for path in out:
+        with guarded("remove", path):
+            path.unlink()
+        log.warning(f"removed {path}: the defaults are not beaten, the file was stale")
+    return out
 
 
 def save_plots(study, folder: Path, names) -> dict[str, Path]:
@@ -922,11 +1903,11 @@ def save_plots(study, folder: Path, names) -> dict[str, Path]:
     import optuna.visualization.matplotlib as vm
     from optuna.trial import TrialState
 
-    folder.mkdir(parents=True, exist_ok=True)
     complete = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     out: dict[str, Path] = {}
     if len(complete) < 2:
         return out
+    ensure_dir(folder)
     multi = len(names) > 1
     target = (lambda t: t.values[0]) if multi else None
     plots = {
@@ -965,16 +1946,16 @@ def save_plots(study, folder: Path, names) -> dict[str, Path]:
             fig.set_size_inches(9, 6) if name != "contour" else fig.set_size_inches(8, 7)
             fig.tight_layout()
             path = folder / f"{name}.png"
-            fig.savefig(path, dpi=110)
-            plt.close(fig)
+            try:
+                atomic_write(path, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110, format="png"))
+            finally:
+                plt.close(fig)
             out[f"plot_{name}"] = path
     return out
 
 
 def _top_params(study, k: int, numeric_only: bool = True) -> list[str]:
     """The ``k`` most important (numeric) parameters (fANOVA; contour and parallel plots)."""
-    import optuna
-
     numeric = {
         name
         for t in study.trials
@@ -1001,9 +1982,11 @@ def print_summary(summary: dict) -> None:
     if "heldout" not in summary:
         con.print(f"study {summary['study']}: no completed trial.")
         return
+    gone = summary.get("n_abandoned", 0)
     tab = Table(
         title=f"study {summary['study']}: mean overall RMSE (8 displacement channels), "
-        f"{summary['n_complete']} of {summary['n_trials']} trials complete"
+        f"{summary['n_complete']} of {summary['n_trials'] - gone} trials complete"
+        + (f" ({gone} abandoned and run again)" if gone else "")
     )
     for c in (
         "settings",
@@ -1014,9 +1997,14 @@ def print_summary(summary: dict) -> None:
     for s in ("default", "tuned"):
         h = summary["heldout"][s]
         label = "defaults (paper)" if s == "default" else f"best trial {summary['best_trial']}"
+        if s == "tuned" and summary.get("best_trial") == summary.get("defaults_trial"):
+            label += " (the defaults)"
         tab.add_row(label, f"{h['train']:.4f}", f"{h['test']:.4f}")
     con.print(tab)
-    con.print(f"best settings: {summary['best_overrides']}")
+    if summary.get("defaults_beaten"):
+        con.print(f"best settings: {summary['best_overrides']}")
+    else:
+        con.print(f"[bold]{summary['verdict']}[/bold]")
     for k, v in summary.get("paths", {}).items():
         con.print(f"  {k}: {v}")
 
@@ -1026,15 +2014,25 @@ def _hydra_main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
+    multirun = HydraConfig.get().mode == RunMode.MULTIRUN
     try:
         summary = run_study(cfg)
     except WorkbenchError as exc:
-        if HydraConfig.get().mode == RunMode.MULTIRUN:
+        if multirun:
             log.error(f"worker {cfg.get('worker')} failed: {exc}")
             _FAILED.append("user")
             return
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
+    except KeyboardInterrupt:
+        if multirun:
+            raise
+        print(
+            f"interrupted: study {cfg.study.name!r} stopped; its running trial is marked "
+            "failed and runs again when the same command resumes the study.",
+            file=sys.stderr,
+        )
+        sys.exit(INTERRUPTED)
     print_summary(summary)
 
 
@@ -1047,4 +2045,8 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # run the imported module, not this __main__ copy: one set of module globals (the Hydra
+    # task, the failure list, what launcher workers unpickle)
+    from workbench.tune import main as _main
+
+    sys.exit(_main())

@@ -3,9 +3,11 @@
 name: astkf_default
 objective: rmse        # rmse (overall RMSE, 8 displacement channels, mean over the samples);
                        # rmse+refresh or rmse+time: two objectives, Pareto front exported
-n_trials: 40           # total over restarts and workers (a restart continues the count)
+n_trials: 40           # total over restarts and workers (a restart continues the count);
+                       # trial 0 of a new study is the defaults (the config's values)
 timeout_s: null        # stop this worker after so many seconds (null: no limit)
-seed: 0                # sampler seed (+ worker index)
+seed: 0                # sampler seed (>= 0); re-seeded before every trial from (seed,
+                       # worker, trial position): a killed study resumes reproducibly
 sampler: tpe           # tpe (default) | cmaes | random
 n_startup_trials: 10   # random trials before TPE/CMA-ES model the space
 pruner: median         # median | none (pruning is off for two objectives)

@@ -19,6 +19,17 @@ workbench code. Several faults are separated by ``;``. Each is ``kind:argument``
     ``module.function`` (before it runs).
 ``interrupt:NAME:N``
     Raise KeyboardInterrupt (Ctrl-C) at the same places.
+``sqlite:full:N`` / ``sqlite:readonly:N``
+    After N SQL statements that write (INSERT, UPDATE, DELETE, CREATE, ...), every write
+    through SQLAlchemy fails as SQLite reports a full disk ("database or disk is full") or a
+    read-only file ("attempt to write a readonly database"); SQLite's own C-level file writes
+    cannot be intercepted otherwise.
+``barrier:NAME:DIR:K``
+    On the first call of NAME, wait until K processes have reached it (each leaves a file in
+    DIR; at most 60 s): processes started together then race at exactly that point.
+
+A dotted NAME of a module run with ``python -m`` is patched when the module is imported under
+its own name (the entry point then runs the imported module, not its ``__main__`` copy).
 """
 
 from __future__ import annotations
@@ -46,8 +57,13 @@ def _install() -> None:  # noqa: C901 - one switch over the fault kinds
     full_on = next((f[1] for f in faults if f[0] == "enospc_on"), None)
     readonly = [os.path.abspath(f[1]) for f in faults if f[0] == "readonly"]
     hooks = [(f[0], f[1], int(f[2])) for f in faults if f[0] in ("kill", "interrupt")]
+    barriers = [(f[1], f[2], int(f[3])) for f in faults if f[0] == "barrier"]
 
     def hit(name: str) -> None:
+        for what, folder, k in barriers:
+            if what == name and not counts.get(f"barrier:{name}"):
+                counts[f"barrier:{name}"] = 1
+                _wait_at_barrier(folder, k)
         for kind, what, n in hooks:
             if what != name:
                 continue
@@ -140,7 +156,10 @@ def _install() -> None:  # noqa: C901 - one switch over the fault kinds
 
         xr.Dataset.to_netcdf = to_netcdf
 
-    for _kind, what, _ in hooks:
+    sqlite = next(((f[1], int(f[2])) for f in faults if f[0] == "sqlite"), None)
+    if sqlite is not None:
+        _defer_call("sqlalchemy.engine.default", lambda: _patch_sqlite(*sqlite))
+    for _kind, what, _ in hooks + [("barrier", b[0], 0) for b in barriers]:
         if "." in what and what not in ("replace", "replaced"):
             mod_name, func_name = what.rsplit(".", 1)
             _defer(mod_name, func_name, hit, what, importlib)
@@ -156,17 +175,24 @@ def _defer_call(module: str, func) -> None:
         return
 
     class Finder:
+        busy = False
+
         def find_spec(self, name, path=None, target=None):  # noqa: ARG002
-            if name != module:
+            if name != module or self.busy:
                 return None
-            sys.meta_path.remove(self)
             import importlib.util
 
-            spec = importlib.util.find_spec(name)
+            self.busy = True  # stays installed until the module runs: ``-m`` only looks it up
+            try:
+                spec = importlib.util.find_spec(name)
+            finally:
+                self.busy = False
             loader = spec.loader
             real_exec = loader.exec_module
 
             def exec_module(mod):
+                if self in sys.meta_path:
+                    sys.meta_path.remove(self)
                 real_exec(mod)
                 func()
 
@@ -174,6 +200,47 @@ def _defer_call(module: str, func) -> None:
             return spec
 
     sys.meta_path.insert(0, Finder())
+
+
+_SQLITE_FAULTS = {
+    "full": "database or disk is full",
+    "readonly": "attempt to write a readonly database",
+}
+_SQL_WRITES = ("INSERT", "UPDATE", "DELETE", "CREATE", "DROP", "ALTER", "REPLACE")
+
+
+def _patch_sqlite(kind: str, after: int) -> None:
+    """Make SQL writes fail as SQLite does once ``after`` of them have succeeded."""
+    import sqlite3
+
+    from sqlalchemy.engine.default import DefaultDialect
+
+    done = [0]
+
+    def guard(real):
+        def wrapper(self, cursor, statement, *a, **k):
+            if str(statement).lstrip().upper().startswith(_SQL_WRITES):
+                done[0] += 1
+                if done[0] > after:
+                    raise sqlite3.OperationalError(_SQLITE_FAULTS[kind])
+            return real(self, cursor, statement, *a, **k)
+
+        return wrapper
+
+    for name in ("do_execute", "do_executemany", "do_execute_no_params"):
+        setattr(DefaultDialect, name, guard(getattr(DefaultDialect, name)))
+
+
+def _wait_at_barrier(folder: str, k: int, timeout: float = 60.0) -> None:
+    """Leave this process's mark in ``folder`` and wait until ``k`` marks are there."""
+    import time
+
+    os.makedirs(folder, exist_ok=True)
+    with open(os.path.join(folder, str(os.getpid())), "w"):
+        pass
+    t0 = time.monotonic()
+    while len(os.listdir(folder)) < k and time.monotonic() - t0 < timeout:
+        time.sleep(0.01)
 
 
 def _defer(mod_name: str, func_name: str, hit, label: str, importlib) -> None:
