@@ -79,7 +79,7 @@ def test_a_run_on_a_full_disk_says_so_and_keeps_what_was_there(tmp_path):
     exp = tmp_path / "exp"
     assert run_cli("workbench", TINY, tmp_path).returncode == 0
     before = snapshot(exp)
-    p = run_cli("workbench", [*TINY, "resume=false"], tmp_path, fault="enospc_on:*/result.nc")
+    p = run_cli("workbench", [*TINY, "resume=false"], tmp_path, fault="enospc_on:*/.result.nc.*")
     assert_one_sentence(p, match="the disk is full")
     assert "result.nc" in p.stderr
     after = snapshot(exp)
@@ -99,7 +99,7 @@ def test_a_read_only_experiments_folder_gives_one_sentence(tmp_path):
 def test_a_sweep_that_fills_the_disk_stops_and_resumes(tmp_path):
     exp = tmp_path / "exp"
     args = ["-m", "model.rank=3,4", *TINY]
-    p = run_cli("workbench", args, tmp_path, fault="enospc_on:*/1_*/result.nc")
+    p = run_cli("workbench", args, tmp_path, fault="enospc_on:*/1_*/.result.nc.*")
     assert_one_sentence(p, match="the disk is full")
     (sweep,) = (exp / "sweeps" / "adhoc").iterdir()
     first = next(sweep.glob("0_*"))

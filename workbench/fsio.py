@@ -148,7 +148,7 @@ def atomic_write(path: Path, write: Callable[[Path], None], *, mode: int | None 
     """
     path = Path(path)
     ensure_dir(path.parent)
-    with guarded("write in", path.parent):
+    with guarded("write", path):
         fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     tmp = Path(tmp_name)

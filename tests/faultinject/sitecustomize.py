@@ -83,7 +83,7 @@ def _install() -> None:  # noqa: C901 - one switch over the fault kinds
         for pre in readonly:
             if p == pre or p.startswith(pre.rstrip("/") + "/"):
                 raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), p)
-        if frees:  # removing a file works on a full disk
+        if frees:  # no new data blocks: the readonly check only
             return
         if full_on is not None and fnmatch.fnmatch(p, full_on):
             full_on_hit[0] = True
@@ -107,7 +107,8 @@ def _install() -> None:  # noqa: C901 - one switch over the fault kinds
     os.open = fake_os_open
 
     def guard(name: str, func, n_paths: int = 1, label: str | None = None):
-        frees = name in ("unlink", "remove", "rmdir")
+        # removing a file, and renaming or linking one, work on a full disk (no new blocks)
+        frees = name in ("unlink", "remove", "rmdir", "replace", "rename", "link")
 
         def wrapper(*a, **k):
             hit(label or name)
