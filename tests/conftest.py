@@ -15,12 +15,17 @@ SHARED_OPENFAST = SHARED / "data" / "openfast-iea15"
 def pytest_configure(config):  # noqa: ARG001
     # One cache for the whole session (records are simulated once), outside the user's cache
     # unless WORKBENCH_TEST_CACHE_DIR points somewhere (e.g. to reuse records between runs).
+    # The parallel workers (pytest-xdist) inherit the controller's: they share one cache, whose
+    # writes are atomic.
     if "WORKBENCH_TEST_CACHE_DIR" in os.environ:
         os.environ["WORKBENCH_CACHE_DIR"] = os.environ["WORKBENCH_TEST_CACHE_DIR"]
+    elif "PYTEST_XDIST_WORKER" in os.environ and "WORKBENCH_TEST_SESSION_CACHE" in os.environ:
+        os.environ["WORKBENCH_CACHE_DIR"] = os.environ["WORKBENCH_TEST_SESSION_CACHE"]
     else:
         import tempfile
 
         os.environ["WORKBENCH_CACHE_DIR"] = tempfile.mkdtemp(prefix="wb-test-cache-")
+        os.environ["WORKBENCH_TEST_SESSION_CACHE"] = os.environ["WORKBENCH_CACHE_DIR"]
 
 
 @pytest.fixture(scope="session")
