@@ -405,7 +405,21 @@ def storage_kind(st: DictConfig) -> str:
 
 
 def storage_where(st: DictConfig, folder: Path) -> str:
-    """How the sentences of storage faults name the study's storage."""
+    """How the sentences of storage faults name the study's storage.
+
+    Parameters
+    ----------
+    st : DictConfig
+        The study config (``storage``: sqlite, journal or a URL).
+    folder : Path
+        The study folder (where ``study.db`` or ``study.journal`` lies).
+
+    Returns
+    -------
+    str
+        The storage as named in a sentence: ``the study database '<path>'``, ``the study
+        journal '<path>'`` or ``the study storage '<url>'``.
+    """
     kind = storage_kind(st)
     if kind == "sqlite":
         return f"the study database {str(folder / 'study.db')!r}"
@@ -685,6 +699,19 @@ def storage_fault(exc: BaseException, where: str) -> StorageError | None:
     (Optuna's journal lock, for one, reports a failed release instead of the full disk); the
     innermost such cause is named. So is a database error anywhere in the chain (Optuna fails
     an assertion when it cannot store a failed trial), mapped by :func:`db_sentence`.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The failure caught around the study's storage or an export.
+    where : str
+        The storage named in the sentence (:func:`storage_where`); also the path named when
+        the file-system fault carries none.
+
+    Returns
+    -------
+    StorageError or None
+        The fault in one sentence, or None when the failure is not a storage fault.
     """
     import sqlalchemy.exc
 
@@ -729,7 +756,22 @@ def make_sampler(st: DictConfig, seed: int):
 
 
 def trial_seed(seed: int, worker: int, ordinal: int) -> int:
-    """The sampler seed of the trial at position ``ordinal`` of a worker (a 32-bit integer)."""
+    """The sampler seed of the trial at position ``ordinal`` of a worker (a 32-bit integer).
+
+    Parameters
+    ----------
+    seed : int
+        The study seed (``study.seed``).
+    worker : int
+        The worker index.
+    ordinal : int
+        The trial's position among the trials that count (:func:`trial_ordinal`).
+
+    Returns
+    -------
+    int
+        A seed drawn from ``numpy.random.SeedSequence([seed, worker, ordinal])``.
+    """
     return int(np.random.SeedSequence([seed, worker, ordinal]).generate_state(1)[0])
 
 
@@ -815,7 +857,16 @@ class TrialSeededSampler(optuna.samplers.BaseSampler):
         return view
 
     def before_trial(self, study, trial) -> None:
-        """Re-seed the sampler for this trial's position and record the trial's owner."""
+        """Re-seed the sampler for this trial's position and record the trial's owner.
+
+        Parameters
+        ----------
+        study : optuna.Study
+            The study.
+        trial : optuna.trial.FrozenTrial
+            The trial about to be sampled; its ``owner``, ``worker``, ``ordinal`` and
+            ``sampler_seed`` user attributes are stored.
+        """
         n = trial_ordinal(study, trial.number)
         s = trial_seed(self.seed, self.worker, n)
         self._ordinal[trial._trial_id] = n
@@ -826,21 +877,78 @@ class TrialSeededSampler(optuna.samplers.BaseSampler):
         self.inner.before_trial(study, self._view(trial))
 
     def infer_relative_search_space(self, study, trial):
-        """The wrapped sampler's relative search space."""
+        """The wrapped sampler's relative search space.
+
+        Parameters
+        ----------
+        study : optuna.Study
+            The study.
+        trial : optuna.trial.FrozenTrial
+            The trial (numbered by its position for CMA-ES).
+
+        Returns
+        -------
+        dict
+            Parameter name to ``optuna.distributions.BaseDistribution``.
+        """
         return self.inner.infer_relative_search_space(study, self._view(trial))
 
     def sample_relative(self, study, trial, search_space):
-        """The wrapped sampler's relative sample (the trial numbered by its position)."""
+        """The wrapped sampler's relative sample (the trial numbered by its position).
+
+        Parameters
+        ----------
+        study : optuna.Study
+            The study.
+        trial : optuna.trial.FrozenTrial
+            The trial.
+        search_space : dict
+            Parameter name to distribution (:meth:`infer_relative_search_space`).
+
+        Returns
+        -------
+        dict
+            Parameter name to sampled value.
+        """
         return self.inner.sample_relative(study, self._view(trial), search_space)
 
     def sample_independent(self, study, trial, param_name, param_distribution):
-        """The wrapped sampler's independent sample (the trial numbered by its position)."""
+        """The wrapped sampler's independent sample (the trial numbered by its position).
+
+        Parameters
+        ----------
+        study : optuna.Study
+            The study.
+        trial : optuna.trial.FrozenTrial
+            The trial.
+        param_name : str
+            The parameter sampled.
+        param_distribution : optuna.distributions.BaseDistribution
+            Its distribution.
+
+        Returns
+        -------
+        object
+            The sampled value.
+        """
         return self.inner.sample_independent(
             study, self._view(trial), param_name, param_distribution
         )
 
     def after_trial(self, study, trial, state, values) -> None:
-        """The wrapped sampler's bookkeeping after a trial."""
+        """The wrapped sampler's bookkeeping after a trial.
+
+        Parameters
+        ----------
+        study : optuna.Study
+            The study.
+        trial : optuna.trial.FrozenTrial
+            The finished trial.
+        state : optuna.trial.TrialState
+            Its final state.
+        values : sequence of float or None
+            Its objective values (None unless it completed).
+        """
         self.inner.after_trial(study, self._view(trial), state, values)
         self._ordinal.pop(trial._trial_id, None)
 
@@ -862,7 +970,20 @@ def is_abandoned(trial) -> bool:
 
 
 def trial_ordinal(study, number: int) -> int:
-    """The position of trial ``number``: trials numbered below it that are not abandoned."""
+    """The position of trial ``number``: trials numbered below it that are not abandoned.
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study.
+    number : int
+        The trial number.
+
+    Returns
+    -------
+    int
+        How many trials numbered below ``number`` count (:func:`is_abandoned` left out).
+    """
     return sum(
         1 for t in study.get_trials(deepcopy=False) if t.number < number and not is_abandoned(t)
     )
@@ -933,7 +1054,22 @@ def owner_alive(owner: dict) -> bool | None:
 
 
 def abandon(study, trial, reason: str) -> bool:
-    """Mark a RUNNING trial FAIL as abandoned (False if another process finished it first)."""
+    """Mark a RUNNING trial FAIL as abandoned (False if another process finished it first).
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study.
+    trial : optuna.trial.FrozenTrial
+        The RUNNING trial.
+    reason : str
+        Why it stopped, stored as its ``abandoned`` user attribute.
+
+    Returns
+    -------
+    bool
+        Whether this call failed the trial.
+    """
     from optuna.trial import TrialState
 
     storage = study._storage
@@ -993,7 +1129,19 @@ def reclaim_abandoned(study) -> list[int]:
 
 
 def release_own(study, owner: dict, reason: str) -> None:
-    """Best effort: mark this process's RUNNING trials abandoned (Ctrl-C, a storage fault)."""
+    """Best effort: mark this process's RUNNING trials abandoned (Ctrl-C, a storage fault).
+
+    Failures of the storage are swallowed (it may be what failed): a resume reclaims the trial.
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study.
+    owner : dict
+        This process (:func:`this_owner`); only trials it owns are marked.
+    reason : str
+        Why they stopped (their ``abandoned`` user attribute).
+    """
     from optuna.trial import TrialState
 
     try:
@@ -1080,6 +1228,17 @@ def enqueue_defaults(study, params: list[Param], base: DictConfig, created: bool
     Only the process that created the study enqueues them into a new study (two processes
     starting it together do not both); a study begun before the defaults were a trial gets them
     as its next trial.
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study.
+    params : list of Param
+        The search space (:func:`default_params` of it are enqueued).
+    base : DictConfig
+        The experiment config (the conditions of conditional parameters).
+    created : bool
+        Whether this process created the study (:func:`open_study`).
 
     Returns
     -------
@@ -1384,7 +1543,18 @@ def _stop_at(n_total: int):
 
 
 def optimize(study, plan: Plan) -> None:
-    """Run trials in this worker until the study has ``plan.n_total`` trials that count."""
+    """Run trials in this worker until the study has ``plan.n_total`` trials that count.
+
+    The given parameters of abandoned trials (the defaults) are enqueued again first
+    (:func:`requeue_fixed`); a trial the objective fails does not stop the study.
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study (:func:`open_study`).
+    plan : Plan
+        The checked config (trials to reach, objective, ``study.timeout_s``).
+    """
     if _n_finished(study) >= plan.n_total:
         return
     requeue_fixed(study)
@@ -1661,7 +1831,27 @@ def export(study, params, summary, folder: Path, conf_out: Path, base, names, pl
 
 
 def trials_dataset(study, params, summary, base, names):
-    """The study as an :class:`xarray.Dataset` (trial x parameters, metrics, held-out table)."""
+    """The study as an :class:`xarray.Dataset` (trial x parameters, metrics, held-out table).
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study.
+    params : list of Param
+        The search space (one ``param_<name>`` variable each).
+    summary : dict
+        :func:`held_out` result (training and test samples, the held-out table).
+    base : DictConfig
+        The experiment config the trials started from (stored as ``config_yaml``).
+    names : tuple of str
+        Objective names (one ``objective_<name>`` variable each).
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimension ``trial`` (and ``train_sample``, ``samples_done``; ``setting``, ``split``
+        and ``test_sample`` with a held-out table), CF attributes on every variable.
+    """
     import xarray as xr
 
     from workbench.results import git_state, now_iso
@@ -1829,7 +2019,27 @@ def _tuned_header(name: str) -> str:
 
 
 def write_tuned(name: str, summary: dict, folder: Path, conf_out: Path, base) -> dict:
-    """Write the tuned filter and model configs and ``best_overrides.txt`` (atomically)."""
+    """Write the tuned filter and model configs and ``best_overrides.txt`` (atomically).
+
+    Parameters
+    ----------
+    name : str
+        The study name (the configs are ``tuned_<name>.yaml``).
+    summary : dict
+        :func:`held_out` result with the defaults beaten (``best_settings``,
+        ``best_overrides``, ``best_trial``, ``heldout``).
+    folder : Path
+        The study folder (``best_overrides.txt``).
+    conf_out : Path
+        Folder of the tuned configs (``<group>/tuned_<name>.yaml``).
+    base : DictConfig
+        The experiment config the trials started from.
+
+    Returns
+    -------
+    dict
+        ``tuned_filter``, ``tuned_model`` and ``overrides`` to the path written.
+    """
     from workbench.results import now_iso
 
     paths = {}
@@ -1858,6 +2068,15 @@ def remove_stale_tuned(name: str, folder: Path, conf_out: Path) -> list[Path]:
     """Remove the tuned configs and ``best_overrides.txt`` an earlier run of ``name`` wrote.
 
     Only files this module wrote are removed: a tuned config must start with its header.
+
+    Parameters
+    ----------
+    name : str
+        The study name.
+    folder : Path
+        The study folder (``best_overrides.txt``).
+    conf_out : Path
+        Folder of the tuned configs (``<group>/tuned_<name>.yaml``).
 
     Returns
     -------
