@@ -1,4 +1,4 @@
-# `python -m workbench.tune`: an Optuna study of the filter settings (workbench/tune.py).
+# `python -m workbench.tune`: an Optuna study of the filter settings (workbench/tune/).
 # The experiment groups are the ones of config.yaml (the trial settings start from them);
 # `study` holds the search space, sampler, pruner, objective, trials, storage and the
 # train/test split. Several workers on one study:
@@ -22,6 +22,7 @@ hydra:
     dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/studies/${wb_name:${study.name},study.name}/logs/${now:%Y-%m-%d_%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
     subdir: worker=${wb_name:${worker},worker}
   job:
+    name: tune  # the log file tune.log (Hydra would name it after tune/__main__.py)
     chdir: false
   job_logging:
     root:

@@ -35,7 +35,7 @@ COMPARED += ("rmse_train_sample", "intermediate", "defaults")
 #: One study run again and again, each time stopped by another fault, then resumed.
 FAULTS = [
     "kill:optuna.study._optimize._run_trial:2",  # SIGKILL between trials 0 and 1
-    "interrupt:workbench.tune.evaluate:1",  # Ctrl-C as trial 1 starts its evaluation
+    "interrupt:workbench.tune.study.evaluate:1",  # Ctrl-C as trial 1 starts its evaluation
     "sqlite:full:12",  # SQLite finds the disk full while trial 1 records its parameters
     "kill:workbench.estimate.estimate:4",  # SIGKILL in trial 2, after its first sample
     "",
@@ -191,7 +191,7 @@ def test_a_path_like_study_name_is_refused_before_anything_is_written(runs):
 
 def test_two_processes_creating_one_new_study_both_succeed(tmp_path):
     # both reach the storage creation together (a barrier): the race of the schema stamp
-    fault = f"barrier:workbench.tune.open_rdb:{tmp_path / 'barrier'}:2"
+    fault = f"barrier:workbench.tune.storage.open_rdb:{tmp_path / 'barrier'}:2"
     cmd = [sys.executable, "-m", "workbench.tune", "study.name=c", *ONE]
     env = cli_env(tmp_path, fault)
     procs = [
@@ -200,6 +200,7 @@ def test_two_processes_creating_one_new_study_both_succeed(tmp_path):
     ]
     errs = [p.communicate(timeout=300)[1] for p in procs]
     assert [p.returncode for p in procs] == [0, 0], errs
+    assert len(list((tmp_path / "barrier").iterdir())) == 2  # both met at the hook
     db = tmp_path / "exp" / "studies" / "c" / "study.db"
     trials = optuna.load_study(study_name="c", storage=f"sqlite:///{db}").trials
     assert sum(bool(t.user_attrs.get("defaults")) for t in trials) == 1  # enqueued once
