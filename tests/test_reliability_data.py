@@ -146,6 +146,16 @@ def test_cli_refuses_an_openfast_file_with_a_stuck_channel(tmp_path):
     )
     line = assert_one_sentence(p, 2, "channel 'PtfmHeave' is frozen at ")
     assert "from 1690.0 s to 1720.0 s (1200 samples) in sample S5 (DLC2)" in line
+    (tmp_path / "of" / "DLC1.out").symlink_to(tmp_path / "of" / "DLC2.out")  # held-out S1
+    p = run_cli(  # a study on such data: every trial fails, so the study says so (exit 2)
+        "workbench.tune",
+        ["data=openfast", f"data.dir={tmp_path / 'of'}", "data.pattern='{dlc}.out'"]
+        + ["study.name=stuck", "study.n_trials=2", "study.train=[S5]", "study.test=[S1]"]
+        + ["study.plots=false"],
+        tmp_path,
+        timeout=120,
+    )
+    line = assert_one_sentence(p, 2, "every trial failed, the default settings too: channel")
 
 
 @pytest.mark.shared

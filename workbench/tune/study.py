@@ -407,6 +407,11 @@ def held_out(study, params, base, train, test, chunk, names) -> dict:
         "test": test,
     }
     if not complete:
+        counted = [t for t in study.trials if not is_abandoned(t)]
+        errors = [t.user_attrs.get("error") for t in counted]
+        if errors and all(errors) and any(t.user_attrs.get("defaults") for t in counted):
+            # bad data or settings, not bad luck: the study cannot say anything
+            raise WorkbenchError(f"every trial failed, the default settings too: {errors[0]}")
         log.warning("no completed trial yet: nothing to evaluate on the held-out samples")
         return out
     best, dtrial = best_trial(study, names), defaults_trial(study)
