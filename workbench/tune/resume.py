@@ -78,7 +78,7 @@ def trial_ordinal(study, number: int) -> int:
     )
 
 
-def _n_finished(study) -> int:
+def n_counted(study) -> int:
     """Trials that count towards ``study.n_trials``: complete, pruned, failed by the objective."""
     from optuna.trial import TrialState
 

@@ -58,7 +58,20 @@ class Param:
     default: object = None
 
 
-def _get(cfg: DictConfig, key: str):
+def setting(cfg: DictConfig, key: str):
+    """The value at a dotted key of a config, or ``_MISSING`` where it is not a setting.
+
+    Parameters
+    ----------
+    cfg : DictConfig
+        The composed configuration.
+    key : str
+        Dotted key (``filter.alpha``).
+
+    Returns
+    -------
+    object
+    """
     node: object = cfg
     for part in key.split("."):
         if not isinstance(node, DictConfig) or part not in node:
@@ -107,16 +120,16 @@ def parse_space(space: dict, cfg: DictConfig) -> list[Param]:
         if unknown:
             raise ConfigError(f"{where} has unknown field(s) {sorted(unknown)}.")
         key, typ = spec.get("key"), spec.get("type")
-        if not isinstance(key, str) or _get(cfg, key) is _MISSING:
+        if not isinstance(key, str) or setting(cfg, key) is _MISSING:
             raise ConfigError(
                 f"{where}: key {key!r} is not a setting of the experiment"
                 f"{close_matches(str(key), keys)}."
             )
         if typ not in TYPES:
             raise ConfigError(f"{where}: type must be one of {', '.join(TYPES)}, got {typ!r}.")
-        default = _get(cfg, key)
+        default = setting(cfg, key)
         when = spec.get("when") or {}
-        if not isinstance(when, dict) or any(_get(cfg, k) is _MISSING for k in when):
+        if not isinstance(when, dict) or any(setting(cfg, k) is _MISSING for k in when):
             raise ConfigError(f"{where}: when must map existing settings to values, got {when!r}.")
         if typ == "categorical":
             choices = spec.get("choices")
@@ -175,7 +188,7 @@ def suggest(trial, params: list[Param], cfg: DictConfig) -> dict[str, object]:
     """
     values: dict[str, object] = {}
     for p in params:
-        if any(str(values.get(k, _get(cfg, k))) != str(v) for k, v in p.when.items()):
+        if any(str(values.get(k, setting(cfg, k))) != str(v) for k, v in p.when.items()):
             continue
         if p.type == "categorical":
             values[p.key] = trial.suggest_categorical(p.name, list(p.choices))
@@ -247,7 +260,7 @@ def default_params(params: list[Param], base: DictConfig) -> dict | None:
     """
     out = {}
     for p in params:
-        if p.when and any(str(_get(base, k)) != str(v) for k, v in p.when.items()):
+        if p.when and any(str(setting(base, k)) != str(v) for k, v in p.when.items()):
             continue
         v = p.default
         if p.type == "categorical":

@@ -179,7 +179,7 @@ def open_journal(path: Path):
             storage = optuna.storages.JournalStorage(backend)
         except (ValueError, KeyError, TypeError, AttributeError) as exc:
             raise StorageError(
-                f"the study journal {str(path)!r} is damaged ({_first_line(exc)}); move it "
+                f"the study journal {str(path)!r} is damaged ({first_line(exc)}); move it "
                 "away or pass a new study.name."
             ) from exc
         trim_partial_tail(path)  # only once the rest reads as Optuna's log
@@ -310,11 +310,22 @@ def _root_message(exc: BaseException) -> str:
     for e in reversed(chain):
         orig = getattr(e, "orig", None)
         if orig is not None:
-            return _first_line(orig)
-    return _first_line(chain[-1])
+            return first_line(orig)
+    return first_line(chain[-1])
 
 
-def _first_line(exc: BaseException) -> str:
+def first_line(exc: BaseException) -> str:
+    """The first line of an exception's message, without its full stop (for sentences).
+
+    Parameters
+    ----------
+    exc : BaseException
+        The exception.
+
+    Returns
+    -------
+    str
+    """
     text = " ".join(str(exc).strip().splitlines()[:1]).strip() or type(exc).__name__
     return text.rstrip(".")
 

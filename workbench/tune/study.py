@@ -33,19 +33,19 @@ from workbench.fsio import write_json_atomic
 from workbench.tune.export import export
 from workbench.tune.plan import Plan, make_pruner, plan_study
 from workbench.tune.resume import (
-    _n_finished,
     defaults_trial,
     enqueue_defaults,
     is_abandoned,
+    n_counted,
     reclaim_abandoned,
     release_own,
     requeue_fixed,
     this_owner,
 )
 from workbench.tune.sampler import TrialSeededSampler, make_sampler
-from workbench.tune.space import _get, overrides_string, suggest, with_values
+from workbench.tune.space import overrides_string, setting, suggest, with_values
 from workbench.tune.storage import (
-    _first_line,
+    first_line,
     make_storage,
     storage_faults,
     storage_kind,
@@ -240,7 +240,7 @@ def _stop_at(n_total: int):
     """Callback: stop once ``n_total`` trials count (abandoned ones do not)."""
 
     def callback(study, trial):  # noqa: ARG001 - Optuna's signature
-        if _n_finished(study) >= n_total:
+        if n_counted(study) >= n_total:
             study.stop()
 
     return callback
@@ -260,7 +260,7 @@ def optimize(study, plan: Plan) -> None:
     plan : Plan
         The checked config (trials to reach, objective, ``study.timeout_s``).
     """
-    if _n_finished(study) >= plan.n_total:
+    if n_counted(study) >= plan.n_total:
         return
     requeue_fixed(study)
     st = plan.st
@@ -307,7 +307,7 @@ def run_study(cfg: DictConfig) -> dict:
         if enqueue_defaults(study, plan.params, plan.base, created):
             log.info("the default (paper) settings are enqueued as the next trial")
         log.info(
-            f"study {plan.name!r} ({storage_kind(plan.st)} storage): {_n_finished(study)} of "
+            f"study {plan.name!r} ({storage_kind(plan.st)} storage): {n_counted(study)} of "
             f"{plan.n_total} trials finished; worker {plan.worker}, sampler {plan.st.sampler} "
             f"(seed {plan.seed}, re-seeded per trial), train {len(plan.train)} samples, "
             f"held-out {len(plan.test)}"
@@ -338,7 +338,7 @@ def run_study(cfg: DictConfig) -> dict:
 def _stop_reason(exc: BaseException) -> str:
     if isinstance(exc, KeyboardInterrupt):
         return "interrupted (Ctrl-C)"
-    return f"stopped by {type(exc).__name__}: {_first_line(exc)}"
+    return f"stopped by {type(exc).__name__}: {first_line(exc)}"
 
 
 def best_trial(study, names: tuple[str, ...]):
@@ -419,7 +419,7 @@ def held_out(study, params, base, train, test, chunk, names) -> dict:
     defaults = {
         p.key: p.default
         for p in params
-        if not p.when or all(str(_get(base, k)) == str(v) for k, v in p.when.items())
+        if not p.when or all(str(setting(base, k)) == str(v) for k, v in p.when.items())
     }
     table = _heldout_table(study, best, dtrial, tuned, defaults, base, train, test, chunk)
     heldout = {
