@@ -261,3 +261,22 @@ def test_a_cache_that_cannot_be_written_warns_in_runs_and_fails_generate(tmp_pat
         WORKBENCH_CACHE_DIR=str(ro),
     )
     assert_one_sentence(p, match="permission denied")
+
+
+def test_the_registry_and_data_commands_keep_the_promise(tmp_path, capsys):
+    from workbench.runs import main
+
+    exp = tmp_path / "exp"
+    job = _fake_job(exp / "sweeps" / "adhoc" / "2026-01-01_10-00-00_abc123" / "0_model.rank=3")
+    (job / "result.nc").write_bytes(b"CDF\x01 truncated")
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--dir", str(exp), "show", "abc123/0"])
+    assert exit_info.value.code == 2
+    assert "the job result" in capsys.readouterr().err  # damaged result.nc named, not a trace
+    sweep = job.parent
+    p = run_cli("workbench.runs", ["collect", sweep], tmp_path, fault=f"readonly:{sweep}")
+    assert_one_sentence(p, match="permission denied")
+    assert not (sweep / "results.nc").exists()
+    stop = "interrupt:workbench.data.sources._model:1"
+    p = run_cli("workbench.data", ["periods"], tmp_path, fault=stop)
+    assert p.returncode == 130 and "Traceback" not in p.stderr and "interrupted" in p.stderr
