@@ -155,6 +155,19 @@ def test_reduced_coordinates_at_full_rank_equal_full_coordinates(protocol):
     np.testing.assert_allclose(red["rmse"].values, full["rmse"].values, rtol=tol, atol=1e-10)
 
 
+def test_threshold_refresh_is_the_same_in_reduced_and_full_coordinates():
+    # the forecast monitor must see each forecast through the H_k of its own basis: with the
+    # first basis' H for every step the reduced runs refreshed once where the full ones did
+    # 150-426 times
+    window = WindowConfig(rank=16, refresh="threshold")
+    full = estimate("S13", EstimationConfig(window=window, keep_series=False))
+    red = estimate("S13", EstimationConfig(window=window, keep_series=False, coordinates="reduced"))
+    counts = full["refresh_count"].sel(sample="S13", estimator=["kf", "stf", "sage_husa", "astkf"])
+    assert (counts > 10).all()  # the threshold rule does fire here
+    np.testing.assert_array_equal(red["refresh_count"].values, full["refresh_count"].values)
+    np.testing.assert_allclose(red["rmse"].values, full["rmse"].values, rtol=1e-8, atol=1e-10)
+
+
 def test_reduced_coordinates_at_rank_6_run_and_stay_in_the_subspace():
     ds = estimate("S5", EstimationConfig(coordinates="reduced"))
     assert np.all(np.isfinite(ds["rmse"].values[:, 1:]))

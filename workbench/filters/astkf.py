@@ -142,7 +142,9 @@ class ForecastMonitor:
 
     At each step a new free-run forecast starts from the posterior with the model in force;
     all active forecasts advance one step with their own start model and inputs and accumulate
-    squared errors against the (observed) measurements. When a forecast completes its horizon
+    squared errors against the (observed) measurements, seen through the observation matrix of
+    their start (in reduced coordinates H_k = H U^_k changes with the basis, and a forecast
+    stays in the basis it started in). When a forecast completes its horizon
     of ``h`` steps, its relative Frobenius error enters a trailing mean over ``avg`` steps.
 
     Parameters
@@ -160,6 +162,7 @@ class ForecastMonitor:
         self.x = np.zeros((batch, h, n))
         self.a = np.zeros((batch, h, n, n))
         self.bm: np.ndarray | None = None
+        self.hm: np.ndarray | None = None
         self.num = np.zeros((batch, h))
         self.den = np.zeros((batch, h))
         self.age = np.full((batch, h), -1, dtype=int)  # -1: slot empty
@@ -189,7 +192,8 @@ class ForecastMonitor:
         y_next : numpy.ndarray
             (B, q) measurements y_{k+1} (NaN where missing).
         hmat : numpy.ndarray
-            (q, n) observation matrix.
+            (q, n) observation matrix, or (B, q, n) per run: H_k of the posteriors' basis
+            (reduced coordinates), used by the forecast that starts here.
 
         Returns
         -------
@@ -197,12 +201,15 @@ class ForecastMonitor:
             (B,) trailing mean of the completed forecasts' relative errors (NaN until the first
             forecast completes).
         """
+        hm = np.broadcast_to(hmat, (xhat.shape[0],) + np.shape(hmat)[-2:])
         if self.bm is None:
             self.bm = np.zeros((xhat.shape[0], self.h) + bmat.shape[1:])
+            self.hm = np.zeros((xhat.shape[0], self.h) + hm.shape[1:])
         s = self.slot
         self.x[:, s] = xhat
         self.a[:, s] = a
         self.bm[:, s] = bmat
+        self.hm[:, s] = hm
         self.num[:, s] = 0.0
         self.den[:, s] = 0.0
         self.age[:, s] = 0
@@ -213,7 +220,7 @@ class ForecastMonitor:
         )
         obs = np.isfinite(y_next)
         yv = np.where(obs, y_next, 0.0)
-        pred = np.einsum("qn,khn->khq", hmat, self.x) * obs[:, None, :]
+        pred = np.einsum("khqn,khn->khq", self.hm, self.x) * obs[:, None, :]
         self.num += np.where(active, ((pred - yv[:, None, :]) ** 2).sum(-1), 0.0)
         self.den += np.where(active, (yv**2).sum(-1)[:, None], 0.0)
         self.age = np.where(active, self.age + 1, self.age)

@@ -436,7 +436,7 @@ def run_filters(
         out_prior[:, k] = xp
         # threshold rule: decide whether the next step gets a new model
         if monitor is not None and k + 1 < t_len:
-            e = monitor.step(x, a, bmat, u[:, k], y[:, k + 1], h)
+            e = monitor.step(x, a, bmat, u[:, k], y[:, k + 1], hb)  # H_k of step k's basis
             ferr[:, k] = e
             if k < cal_end:
                 if np.isfinite(e).any():
