@@ -814,6 +814,14 @@ def estimate(
     for g, cols in enumerate((disp, np.arange(n))):  # the raw measurement covers only what
         if not np.all(measured[cols]):  # is measured: no overall over unmeasured channels
             overall[:, 0, g] = np.nan
+    # an estimate that stopped being a number (a filter that diverged to NaN) has no RMSE: a
+    # mean over the steps before it would flatter it
+    lost = (np.isnan(est[:, 1:]) & np.isfinite(truth[:, None])).any(axis=2)  # (S, M-1, n)
+    r_scaled[:, 1:][lost] = np.nan
+    r_phys[:, 1:][lost] = np.nan
+    mdisp = measured_disp(sensors.measured)
+    for g, cols in enumerate((disp, np.arange(n), mdisp)):
+        overall[:, 1:, g][lost[..., cols].any(axis=-1)] = np.nan
     shares = np.full_like(r_scaled, np.nan)
     shares[..., :N_DISP] = error_share(est, truth[:, None], disp)
     ratio = ratio_to_measure(overall[..., 2])
@@ -1099,8 +1107,9 @@ def diverged_estimates(
     """Estimates no better than the constant segment mean (or not finite), named.
 
     An estimator whose overall RMSE (displacements or all states) exceeds that of the
-    constant estimate "the segment mean" (zero in scaled units) does not track the states:
-    its numbers are reported, but flagged so that no table presents them as an estimate.
+    constant estimate "the segment mean" (zero in scaled units), or is not finite (its
+    estimate diverged to NaN or infinity), does not track the states: its numbers are
+    reported, but flagged so that no table presents them as an estimate.
 
     Parameters
     ----------
@@ -1121,7 +1130,7 @@ def diverged_estimates(
         cols = np.arange(N_DISP) if group == "displacements" else slice(None)
         ref = overall_rmse(np.zeros_like(truth), truth, cols)  # (S,)
         o = overall[:, 1:, g]  # the raw measurement (estimator 0) is the reference, not judged
-        bad = np.isinf(o) | (np.isfinite(o) & (o > ref[:, None]))
+        bad = ~np.isfinite(o) | (o > ref[:, None])
         for s_, m in zip(*np.nonzero(bad), strict=True):
             out.append(
                 {

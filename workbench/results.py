@@ -464,8 +464,10 @@ def from_store(job_hash: str) -> xr.Dataset | None:
         return None
     try:
         ds = xr.load_dataset(path)
-    except (OSError, ValueError, RuntimeError):
+    except (OSError, ValueError, RuntimeError, KeyError):
         return None  # a damaged store entry is recomputed, not trusted
+    if ds.attrs.get("provenance_job_hash") != job_hash:
+        return None  # not this job's complete result (damaged, or written by hand)
     return ds
 
 
@@ -707,8 +709,12 @@ def combine(sweep_dir: Path) -> xr.Dataset:
     # analysis jobs (job=analysis) are not combined: collect() writes them as analysis.nc
     metas: list[tuple[Path, dict, list[str]]] = []
     oks: dict[int, xr.Dataset] = {}
+    lost_analyses: list[dict] = []
     for d, prov in records:  # a damaged record is a failed job, never silently missing
-        if prov.get("settings", {}).get("job") == "analysis":
+        if prov.get("settings", {}).get("job") == "analysis":  # written by collect() apart
+            why = _analysis_problem(d, prov)
+            if why:
+                lost_analyses.append({"dir": str(d), "error": why, "swept": {}})
             continue
         i = len(metas)
         try:
@@ -736,7 +742,10 @@ def combine(sweep_dir: Path) -> xr.Dataset:
         key = tuple(str(prov.get("swept", {}).get(k)) for k in dims)
         if i in oks:
             part = oks[i]
-        elif template is not None and samples:  # a failed job: NaN at its settings
+        elif template is not None:  # a failed job: NaN at its settings
+            if not samples:  # unknown (a damaged record): those of the jobs that finished
+                samples = [str(v) for v in template["sample"].values]
+                metas[i] = (metas[i][0], prov, samples)
             t = template.isel({k: 0 for k in dims if k in template.dims}, drop=True)
             t = t.isel(sample=[0] * len(samples)).assign_coords(sample=samples)
             part = add_swept_dims(t.where(False), prov.get("swept", {}))
@@ -816,7 +825,7 @@ def combine(sweep_dir: Path) -> xr.Dataset:
         {"dir": str(d), "error": prov.get("error", ""), "swept": prov.get("swept", {})}
         for d, prov, _ in metas
         if prov.get("status") != "ok"
-    ]
+    ] + lost_analyses
     for v in combined.variables.values():  # a job file's fixed string width must not truncate
         if v.dtype.kind in "USO":
             v.encoding.pop("dtype", None)
@@ -825,7 +834,7 @@ def combine(sweep_dir: Path) -> xr.Dataset:
         {
             "title": "W-DMD + Kalman state estimation: combined sweep",
             "Conventions": "CF-1.10",
-            "jobs": len(metas),
+            "jobs": len(metas) + len(lost_analyses),
             "jobs_failed": len(failed),
             "failed_jobs": json.dumps(failed),
             "swept_dims": json.dumps(dims),
@@ -856,6 +865,17 @@ def _damaged(job_dir: Path, exc: Exception) -> dict:
         "swept": swept_from_overrides(overrides),
         "overrides": overrides,
     }
+
+
+def _analysis_problem(job_dir: Path, prov: dict) -> str:
+    """Why an analysis job gives no analysis file ("" when it does)."""
+    if prov.get("status") != "ok":
+        return prov.get("error", "") or str(prov.get("status"))
+    try:
+        load_run(job_dir)
+    except DataError as exc:
+        return str(exc)
+    return ""
 
 
 def _samples_of(prov: dict) -> list[str]:
@@ -952,9 +972,12 @@ def collect(sweep_dir: Path) -> tuple[Path, xr.Dataset]:
     """
     sweep_dir = Path(sweep_dir)
     found = analyses(sweep_dir)
+    n_jobs = sum(
+        1 for _, p in job_records(sweep_dir) if p.get("settings", {}).get("job") == "analysis"
+    )
     written = []
-    for d, a in found:
-        name = ANALYSIS if len(found) == 1 else f"analysis_{d.name}.nc"
+    for d, a in found:  # named by the analysis jobs, not by the readable ones
+        name = ANALYSIS if n_jobs == 1 else f"analysis_{d.name}.nc"
         write_netcdf_atomic(a, sweep_dir / name, encoding=encoding_for(a))
         written.append((sweep_dir / name, a))
     if written and len(written) == len(job_dirs(sweep_dir)):  # nothing but analyses

@@ -64,13 +64,15 @@ def notes(ds) -> list[str]:
         constant segment mean (overall RMSE dmd_prior 211, kf 1.9; the mean scores about
         0.98): they do not track the states."
     """
-    out = []
+    out: list[str] = []
+    if "rmse_overall" not in ds:  # not an estimation result (a paper analysis)
+        return out
     by_sample: dict[str, dict[str, dict]] = {}
     for d in json.loads(ds.attrs.get("diverged", "[]") or "[]"):
         by_sample.setdefault(d["sample"], {}).setdefault(d["estimator"], d)  # displacements 1st
     for sample, found in by_sample.items():
         listed = ", ".join(
-            f"{e} {d['rmse']:.3g}{'' if d['group'] == 'displacements' else ' (all 16)'}"
+            f"{e} {_g3(d['rmse'])}{'' if d['group'] == 'displacements' else ' (all 16)'}"
             for e, d in found.items()
         )
         ref = next(iter(found.values()))["reference"]
@@ -218,6 +220,11 @@ def samples_table(ds) -> object:
         style="bold",
     )
     return tab
+
+
+def _g3(value) -> str:
+    v = float("nan") if value is None else float(value)
+    return f"{v:.3g}" if np.isfinite(v) else "not finite"
 
 
 def _quot(num: float, den: float) -> str:

@@ -76,14 +76,16 @@ def file_digest(path: Path) -> str:
         raise DataError(f"cannot read {str(path)!r}: {exc.strerror or exc}.") from None
     state = f"{path.resolve()}|{st.st_dev}:{st.st_ino}:{st.st_size}:{st.st_mtime_ns}"
     if state not in _DIGESTS:
-        book_path = cache_dir() / "digests.json"
-        book = _read_digests(book_path)
+        try:
+            book_path: Path | None = cache_dir() / "digests.json"
+        except StorageError:  # no cache folder: hash, but remember only in this process
+            book_path = None
+        book = _read_digests(book_path) if book_path else {}
         if state not in book:
             book[state] = _sha256(path)
-            try:
-                write_json_atomic(book, book_path)
-            except StorageError:
-                pass  # the digest is right; only remembering it for the next run failed
+            if book_path is not None:
+                with contextlib.suppress(StorageError):  # only remembering it failed
+                    write_json_atomic(book, book_path)
         _DIGESTS[state] = book[state]
     return _DIGESTS[state]
 
@@ -131,7 +133,13 @@ def cached_dataset(
         The dataset (loaded into memory) and whether it came from the cache.
     """
     h = key_hash(key)
-    path = cache_dir() / f"{kind}-{h}.nc"
+    try:
+        path = cache_dir() / f"{kind}-{h}.nc"
+    except StorageError as exc:  # no cache folder: the record is built, only not kept
+        warnings.warn(CacheNotWritten(f"the data cache is not usable: {exc}"), stacklevel=2)
+        ds = build()
+        ds.attrs["cache_key"] = h
+        return ds, False
     if path.exists():
         try:
             return xr.load_dataset(path), True

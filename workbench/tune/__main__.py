@@ -10,6 +10,7 @@ code 130, after its running trial is marked abandoned: the same command resumes 
 from __future__ import annotations
 
 import logging
+import os
 import sys
 
 import hydra
@@ -33,6 +34,8 @@ def _hydra_main(cfg: DictConfig) -> None:
     try:
         summary = run_study(cfg)
     except WorkbenchError as exc:
+        if os.environ.get("WORKBENCH_DEBUG"):
+            raise
         if multirun:
             log.error(f"worker {cfg.get('worker')} failed: {exc}")
             _FAILED.append("user")

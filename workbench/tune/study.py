@@ -47,6 +47,7 @@ from workbench.tune.space import overrides_string, setting, suggest, with_values
 from workbench.tune.storage import (
     first_line,
     make_storage,
+    storage_fault,
     storage_faults,
     storage_kind,
     storage_where,
@@ -161,8 +162,9 @@ class _TrialFailed(Exception):
 def make_objective(plan: Plan):
     """The Optuna objective of a plan: sample, score on the training samples, record.
 
-    A setting the workbench refuses fails its trial (``error`` attribute, the study goes on); a
-    storage fault stops the study (the trial is abandoned and run again on resume).
+    A setting the workbench refuses, or a numerical failure at the trial's settings, fails its
+    trial (``error`` attribute; it counts, the study goes on); a storage fault or Ctrl-C stops
+    the study (the trial is abandoned and run again on resume).
     """
 
     def objective(trial):
@@ -170,7 +172,17 @@ def make_objective(plan: Plan):
             return _score(trial, plan)
         except (optuna.TrialPruned, _TrialFailed):
             raise
-        except BaseException as exc:  # Ctrl-C, a storage fault: stopped from outside
+        except Exception as exc:
+            if storage_fault(exc, "") is not None:  # stopped from outside: run again
+                _mark_abandoned(trial, exc)
+                raise
+            # a numerical failure at these settings (a singular matrix, a diverged filter):
+            # the trial fails and counts, else a resume would sample it again and again
+            msg = f"{type(exc).__name__}: {first_line(exc)}"
+            trial.set_user_attr("error", msg)
+            log.warning(f"trial {trial.number}: failed - {msg}", exc_info=True)
+            raise _TrialFailed(msg) from exc
+        except BaseException as exc:  # Ctrl-C: stopped from outside
             _mark_abandoned(trial, exc)
             raise
 
