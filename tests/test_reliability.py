@@ -253,6 +253,7 @@ def test_a_cache_that_cannot_be_written_warns_in_runs_and_fails_generate(tmp_pat
         got, hit = cached_dataset("t", {"k": 2}, lambda: ds)
     assert not hit and got is ds  # the record is right; it was only not kept
     ro = tmp_path / "ro-cache"
+    ro.mkdir()  # an existing cache folder that cannot be written: the record is not kept
     p = run_cli(
         "workbench.data",
         ["generate", "--dlc", "DLC1"],
@@ -260,7 +261,8 @@ def test_a_cache_that_cannot_be_written_warns_in_runs_and_fails_generate(tmp_pat
         fault=f"readonly:{ro}",
         WORKBENCH_CACHE_DIR=str(ro),
     )
-    assert_one_sentence(p, match="permission denied")
+    line = assert_one_sentence(p, match="the data cache was not updated")
+    assert "permission denied" in line and "ro-cache" in line
 
 
 def test_the_registry_and_data_commands_keep_the_promise(tmp_path, capsys):
@@ -280,3 +282,68 @@ def test_the_registry_and_data_commands_keep_the_promise(tmp_path, capsys):
     stop = "interrupt:workbench.data.sources._model:1"
     p = run_cli("workbench.data", ["periods"], tmp_path, fault=stop)
     assert p.returncode == 130 and "Traceback" not in p.stderr and "interrupted" in p.stderr
+
+
+def _job_result(rank: int) -> xr.Dataset:
+    return xr.Dataset(
+        {"rmse_overall": (("sample", "estimator"), np.full((1, 2), float(rank)))},
+        coords={"sample": ["S5"], "estimator": ["measure", "kf"]},
+        attrs={"primary_filter": "kf"},
+    )
+
+
+def test_a_damaged_job_keeps_its_place_beside_finished_ones(tmp_path):
+    from workbench.results import save_job
+
+    sweep = tmp_path / "sweep"
+    for i, rank in enumerate((3, 4)):
+        job = sweep / f"{i}_model.rank={rank}"
+        (job / ".hydra").mkdir(parents=True)
+        (job / ".hydra" / "overrides.yaml").write_text(f"- model.rank={rank}\n")
+        prov = {"status": "ok", "swept": {"model_rank": rank}, "job_hash": f"h{rank}"}
+        save_job(_job_result(rank).expand_dims(model_rank=[rank]), prov, job)
+    (sweep / "0_model.rank=3" / "run.json").write_text("{")
+    ds = combine(sweep)
+    assert list(ds["model_rank"].values) == [3, 4]
+    assert list(ds["run_status"].values.ravel()) == ["damaged", "ok"]
+    assert np.isnan(ds["rmse_overall"].sel(model_rank=3)).all()
+
+
+def test_notes_name_an_estimate_that_turned_nan_and_skip_analyses():
+    from workbench.estimate import diverged_estimates
+    from workbench.tables import notes
+
+    truth = np.ones((1, 50, 16))
+    overall = np.array([[[0.4, 0.4, 0.4], [0.2, 0.2, 0.2], [np.nan, np.nan, np.nan]]])
+    found = diverged_estimates(overall, truth, ["measure", "kf", "astkf"], ["S5"])
+    assert {d["estimator"] for d in found} == {"astkf"}  # NaN is named, kf is fine
+    ds = xr.Dataset(attrs={"diverged": json.dumps(found), "result_kind": "paper_analysis"})
+    assert notes(ds) == []  # a paper analysis has no estimation table to annotate
+
+
+def test_a_file_is_hashed_once_per_state(tmp_path, monkeypatch):
+    import workbench.data.cache as cache
+
+    monkeypatch.setenv("WORKBENCH_CACHE_DIR", str(tmp_path / "cache"))
+    calls = []
+    real = cache._sha256
+    monkeypatch.setattr(cache, "_sha256", lambda p: calls.append(p) or real(p))
+    f = tmp_path / "DLC1.outb"
+    f.write_bytes(b"x" * 100)
+    first = cache.file_digest(f)
+    cache._DIGESTS.clear()  # a new process: the digest comes from digests.json
+    assert cache.file_digest(f) == first and len(calls) == 1
+    st = f.stat()
+    f.write_bytes(b"y" * 100)  # rewritten in place: same inode and size, a new mtime_ns
+    os.utime(f, ns=(st.st_atime_ns, st.st_mtime_ns + 1))
+    assert cache.file_digest(f) != first and len(calls) == 2
+
+
+def test_a_store_entry_that_is_not_the_jobs_result_is_not_served(tmp_path, monkeypatch):
+    from workbench.results import from_store
+
+    monkeypatch.setenv("WORKBENCH_EXPERIMENTS_DIR", str(tmp_path / "exp"))
+    path = store_path("abc")
+    path.parent.mkdir(parents=True)
+    xr.Dataset(attrs={"provenance_job_hash": "other"}).to_netcdf(path)
+    assert from_store("abc") is None

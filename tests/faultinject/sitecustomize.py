@@ -112,6 +112,8 @@ def _install() -> None:  # noqa: C901 - one switch over the fault kinds
 
         def wrapper(*a, **k):
             hit(label or name)
+            if name == "mkdir" and a and os.path.isdir(a[0]):
+                return func(*a, **k)  # an existing folder: FileExistsError, as without a fault
             for p in a[:n_paths]:
                 check_write(p, frees)
             out = func(*a, **k)
