@@ -1,25 +1,43 @@
 """Time our ASTKF step against a filterpy KF step, unbatched and batched, in one process.
 
 16 states, 16 measurements (H = I), 2 inputs, a fixed random stable model; filterpy's
-``KalmanFilter.predict`` + ``update`` is the reference. Prints microseconds per step of our KF
-and ASTKF for one run, and the amortised microseconds per run-step when many runs are batched
-(e.g. 32 samples x 4 filter variants = 128 runs).
+``KalmanFilter.predict`` + ``update`` is the reference, called as filterpy expects: its state
+``x`` is the (n, 1) column it starts with, ``u`` an (m, 1) column (a 1-D ``u`` would broadcast
+``F x + B u`` to an (n, n) "state" and make filterpy do 16 times the work) and ``z`` an (n, 1)
+column. Before timing, filterpy's and our plain KF are checked to give the same posteriors on
+the benchmark data. Prints microseconds per step of filterpy's KF and of our KF and ASTKF for
+one run, and the amortised microseconds per run-step when many runs are batched (e.g. 32
+samples x 4 filter variants = 128 runs): median and min-max over ``--repeat`` interleaved rounds
+after one untimed warm-up run of each contender, and ratios of medians. A timed call is one
+whole run (filterpy: constructing the filter and the step loop; ours: ``run_filters`` with its
+output allocation), divided by the number of steps.
 
-    python benchmarks/bench_filter.py [--steps 3000] [--batch 1 8 32 128 512]
+    python benchmarks/bench_filter.py [--steps 3000] [--batch 1 8 32 128 512] [--repeat 7]
+                                      [--threads N] [--quick]
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import platform
-import time
 
 import numpy as np
+from _harness import (
+    Timing,
+    add_common_args,
+    interleave,
+    limit_threads,
+    print_footer,
+    print_header,
+    ratio,
+    rounds,
+)
 from filterpy.kalman import KalmanFilter
 
 from workbench.filters import PRESETS, run_filters
 from workbench.filters.kalman import fixed_model
+
+_ROUNDS = {"repeat": 7, "quick_repeat": 5}  # timed rounds: default, --quick
+_AGREE = 1e-10  # agreement of filterpy's and our KF posteriors (relative to max |x|)
 
 
 def _system(n=16, m=2, seed=0):
@@ -37,63 +55,105 @@ def _system(n=16, m=2, seed=0):
 
 
 def _ours(a, b, q, r, y, u, name, batch, steps):
+    """A zero-argument call running ``batch`` copies of filter ``name`` over ``steps`` steps."""
     n = a.shape[0]
-    yb = np.repeat(y[None, :steps], batch, 0)
-    ub = np.repeat(u[None, :steps], batch, 0)
-    t = time.perf_counter()
-    run_filters(
-        yb,
-        ub,
-        np.eye(n),
-        [PRESETS[name]] * batch,
-        fixed_model(a, b),
-        x0=np.zeros((batch, n)),
-        p0=np.repeat(np.eye(n)[None], batch, 0),
-        q0=np.repeat(q[None], batch, 0),
-        r0=np.repeat(r[None], batch, 0),
-        start=1,
-        dt=0.025,
-    )
-    return (time.perf_counter() - t) / (steps - 1) * 1e6
+    kwargs = {
+        "y": np.repeat(y[None, :steps], batch, 0),
+        "u": np.repeat(u[None, :steps], batch, 0),
+        "h": np.eye(n),
+        "settings": [PRESETS[name]] * batch,
+        "models": fixed_model(a, b),
+        "x0": np.zeros((batch, n)),
+        "p0": np.repeat(np.eye(n)[None], batch, 0),
+        "q0": np.repeat(q[None], batch, 0),
+        "r0": np.repeat(r[None], batch, 0),
+        "start": 1,
+        "dt": 0.025,
+    }
+    return lambda: run_filters(**kwargs)
+
+
+def _filterpy_kf(a, b, q, r):
+    n = a.shape[0]
+    kf = KalmanFilter(dim_x=n, dim_z=n, dim_u=b.shape[1])  # x = 0 as (n, 1), P = I
+    kf.F, kf.B, kf.H, kf.Q, kf.R = a, b, np.eye(n), q, r
+    return kf
 
 
 def _filterpy(a, b, q, r, y, u, steps):
-    n = a.shape[0]
-    kf = KalmanFilter(dim_x=n, dim_z=n, dim_u=b.shape[1])
-    kf.F, kf.B, kf.H, kf.Q, kf.R = a, b, np.eye(n), q, r
-    t = time.perf_counter()
+    """A zero-argument call running filterpy's KF over ``steps`` steps."""
+    z_col, u_col = y[:steps, :, None], u[:steps, :, None]  # (T, n, 1), (T, m, 1)
+
+    def run():
+        kf = _filterpy_kf(a, b, q, r)
+        for k in range(1, steps):
+            kf.predict(u=u_col[k - 1])
+            kf.update(z_col[k])
+
+    return run
+
+
+def _check_equal(a, b, q, r, y, u, steps) -> None:
+    """filterpy's KF and our plain KF: the same posterior at every step (equal work)."""
+    kf = _filterpy_kf(a, b, q, r)
+    ref = np.zeros((steps, a.shape[0]))
     for k in range(1, steps):
-        kf.predict(u=u[k - 1])
-        kf.update(y[k])
-    return (time.perf_counter() - t) / (steps - 1) * 1e6
+        kf.predict(u=u[k - 1, :, None])
+        kf.update(y[k, :, None])
+        if kf.x.shape != (a.shape[0], 1):
+            raise AssertionError(f"filterpy's state has shape {kf.x.shape}, not (n, 1).")
+        ref[k] = kf.x[:, 0]
+    res = _ours(a, b, q, r, y, u, "kf", 1, steps)()
+    dx = np.abs(res.x_post[0, 1:steps] - ref[1:]).max() / np.abs(ref).max()
+    dp = np.abs(res.P_final[0] - kf.P).max() / np.abs(kf.P).max()
+    if not max(dx, dp) <= _AGREE:
+        raise AssertionError(f"filterpy and our KF differ: x by {dx:.1e}, P by {dp:.1e}.")
+    print(
+        f"check: filterpy's and our KF posteriors agree over {steps - 1} steps "
+        f"(x to {dx:.1e}, final P to {dp:.1e}, relative)"
+    )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--steps", type=int, default=None, help="default 3000 (--quick: 1000)")
     ap.add_argument("--batch", type=int, nargs="+", default=[1, 8, 32, 128, 512])
-    ap.add_argument("--repeat", type=int, default=3)
+    add_common_args(ap, **_ROUNDS)
     args = ap.parse_args()
-    a, b, q, r, y, u = _system()
-    print(
-        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
-        f"{platform.python_version()}, numpy {np.__version__}; 16 states, 16 measurements"
-    )
-    fp = min(_filterpy(a, b, q, r, y, u, args.steps) for _ in range(args.repeat))
-    kf1 = min(_ours(a, b, q, r, y, u, "kf", 1, args.steps) for _ in range(args.repeat))
-    as1 = min(_ours(a, b, q, r, y, u, "astkf", 1, args.steps) for _ in range(args.repeat))
-    print(f"filterpy KF step:        {fp:7.1f} us")
-    print(f"our KF step (1 run):     {kf1:7.1f} us  ({kf1 / fp:.2f} x filterpy)")
-    print(f"our ASTKF step (1 run):  {as1:7.1f} us  ({as1 / fp:.2f} x filterpy; goal <= 2)")
-    for bs in args.batch:
-        if bs == 1:
-            continue
-        steps = max(200, args.steps // max(1, bs // 32))
-        t = min(_ours(a, b, q, r, y, u, "astkf", bs, steps) for _ in range(args.repeat))
+    repeat = rounds(args, **_ROUNDS)
+    steps = args.steps or (1000 if args.quick else 3000)
+    floor = 100 if args.quick else 200  # fewest steps of a batched run
+    with limit_threads(args.threads):
+        print_header(args.threads)
+        a, b, q, r, y, u = _system()
+        print(f"16 states, 16 measurements, 2 inputs; {steps} steps per unbatched run")
+        _check_equal(a, b, q, r, y, u, steps)
+        contenders = {
+            "fp": _filterpy(a, b, q, r, y, u, steps),
+            "kf": _ours(a, b, q, r, y, u, "kf", 1, steps),
+            "astkf": _ours(a, b, q, r, y, u, "astkf", 1, steps),
+        }
+        per_step = {name: 1e6 / (steps - 1) for name in contenders}  # us per step
+        batches = [bs for bs in args.batch if bs > 1]
+        for bs in batches:
+            bsteps = max(floor, steps // max(1, bs // 32))
+            contenders[bs] = _ours(a, b, q, r, y, u, "astkf", bs, bsteps)
+            per_step[bs] = 1e6 / ((bsteps - 1) * bs)  # us per run-step
+        seconds = interleave(contenders, repeat)
+        t = {name: Timing.of(s, per_step[name]) for name, s in seconds.items()}
+        print(f"{repeat} interleaved rounds after one warm-up run each; ratios of medians:")
+        print(f"filterpy KF step:        {t['fp'].show()} us")
+        print(f"our KF step (1 run):     {t['kf'].show()} us  {ratio(t['kf'], t['fp'])} filterpy")
         print(
-            f"ASTKF batched x{bs:<4d}      {t / bs:7.2f} us per run-step  "
-            f"({as1 / (t / bs):.1f} x cheaper than unbatched; goal >= 5)"
+            f"our ASTKF step (1 run):  {t['astkf'].show()} us  "
+            f"{ratio(t['astkf'], t['fp'])} filterpy; goal <= 2"
         )
+        for bs in batches:
+            print(
+                f"ASTKF batched x{bs:<4d}     {t[bs].show(2)} us per run-step  "
+                f"unbatched / batched {ratio(t['astkf'], t[bs])}; goal >= 5"
+            )
+    print_footer()
 
 
 if __name__ == "__main__":

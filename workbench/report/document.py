@@ -44,8 +44,10 @@ class Table:
         if v is None:
             return ""
         if isinstance(v, float):
-            if v != v:  # NaN
+            if v != v:  # NaN: not in the inputs
                 return ""
+            if v in (float("inf"), float("-inf")):  # never a result
+                return "n/a"
             return f"{v:.{self.digits}f}"
         return str(v)
 

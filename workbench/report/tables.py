@@ -638,7 +638,8 @@ def ablation(inp: Inputs) -> Table:
         o16 = overall(res, b, e, group="all")
         have = {str(v) for v in meas["sample"].values}
         common = [s for s in map(str, o["sample"].values) if s in have]
-        ratio = float((o.sel(sample=common) / meas.sel(sample=common)).mean())
+        m_ = meas.sel(sample=common)
+        ratio = float((o.sel(sample=common) / m_.where(m_ > 0)).mean())  # noise-free: n/a
         rows.append(
             [
                 LABELS.get(e, e),
