@@ -358,7 +358,8 @@ def test_folders_of_running_builds_and_foreign_folders_are_left_alone(tmp_path, 
 
 
 # --------------------------------------------------------------------------- storage faults
-@pytest.mark.parametrize("writes", range(8))
+# every write a build makes (renames need no new space on a full disk)
+@pytest.mark.parametrize("writes", range(7))
 def test_a_full_disk_at_any_write_gives_one_sentence_and_keeps_the_old(tmp_path, nc, old, writes):
     before = snapshot(old.parent)
     code, text = _forked(f"enospc:{writes}", [nc["results"], "--out", old], tmp_path / "log")
