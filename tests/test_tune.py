@@ -141,6 +141,16 @@ def test_sqlite_storage_is_a_file_and_loads(study):
     assert len(s.trials) == 8 and all("overrides" in t.user_attrs for t in s.trials)
 
 
+def test_a_study_resumed_on_other_data_or_seed_is_refused(study):
+    exp = study[0]
+    for change, what in (("sensors.noise=0.3", "base"), ("study.seed=1", "seed")):
+        p = tune(["study.name=s", "study.n_trials=9", *TINY, change], exp)
+        assert p.returncode == 2, p.stderr[-2000:]
+        assert f"exists with different settings ({what})" in p.stderr
+    s = optuna.load_study(study_name="s", storage=f"sqlite:///{exp / 'studies/s/study.db'}")
+    assert len(s.trials) == 8  # nothing was added to it
+
+
 def test_two_workers_on_one_journal_produce_distinct_trials(tmp_path):
     exp = tmp_path / "exp"
     p = tune(

@@ -108,13 +108,25 @@ class Plan:
     @property
     def spec(self) -> dict:
         """What a resumed study must share with the stored one."""
+        from workbench.data.cache import key_hash
+
+        d = OmegaConf.to_container(self.base, resolve=True)
+        science = {k: v for k, v in d.items() if k not in _NOT_SCIENCE}  # type: ignore[union-attr]
         return {
             "space": self.space,
             "objective": str(self.st.objective),
             "train": self.train,
             "test": self.test,
             "history_s": float(self.base.case.history_s),
+            "base": key_hash(science),  # data, sensors, model, filter: what trials start from
+            "seed": self.seed,
+            "sampler": str(self.st.sampler),
         }
+
+
+#: Keys of the tune config that do not define what the trials compute (the study's own
+#: bookkeeping; the number of trials may grow on resume).
+_NOT_SCIENCE = ("study", "worker", "hydra", "save", "resume", "sweep_name", "series")
 
 
 def plan_study(cfg: DictConfig) -> Plan:

@@ -145,10 +145,11 @@ def open_study(plan: Plan, storage, owner: dict):
         study, created = optuna.load_study(**kw), False
     spec = json.loads(json.dumps(plan.spec))
     old = study.user_attrs.get("spec")
-    if old is not None and old != spec:
+    if old is not None and old != {k: spec[k] for k in old if k in spec}:  # older specs: fewer
+        what = ", ".join(k for k in old if old[k] != spec.get(k))
         raise ConfigError(
-            f"study {plan.name!r} exists with a different search space, objective or split; "
-            "use another study.name (or delete its folder)."
+            f"study {plan.name!r} exists with different settings ({what}): a resumed study must "
+            "compute what it computed; use another study.name (or delete its folder)."
         )
     if old is None:
         study.set_user_attr("spec", spec)
