@@ -874,16 +874,9 @@ def estimate(
         diags["lambda_capped_count"][s, m] = res.counters["lambda_capped"][i]
     heave = STATES.index("PtfmHeave")
     freq = np.full((n_s, 3), np.nan)
-    if cfg.diagnostics:
-        freq = np.array(
-            [
-                [
-                    getattr(frequency_check(p.xs[seg].T, DT, heave), k)
-                    for k in ("omega_dmd", "omega_fft", "omega_welch")
-                ]
-                for p in preps
-            ]
-        )
+    if cfg.diagnostics:  # one check per sample (a DMD, an FFT and a Welch estimate)
+        checks = [frequency_check(p.xs[seg].T, DT, heave) for p in preps]
+        freq = np.array([[c.omega_dmd, c.omega_fft, c.omega_welch] for c in checks])
     # --- dataset
     var_units = [units(v) for v in STATES]
     coords = {
