@@ -347,3 +347,22 @@ def test_a_store_entry_that_is_not_the_jobs_result_is_not_served(tmp_path, monke
     path.parent.mkdir(parents=True)
     xr.Dataset(attrs={"provenance_job_hash": "other"}).to_netcdf(path)
     assert from_store("abc") is None
+
+
+def test_a_sample_without_a_number_makes_the_mean_not_available():
+    from workbench.results import summarize
+
+    o = np.array([[[0.45, 0.45, 0.45], [0.2, 0.2, 0.2], [0.1, 0.1, 0.1]]] * 2)
+    o[1, 2] = np.nan  # the primary filter of the second sample diverged to NaN
+    ds = xr.Dataset(
+        {"rmse_overall": (("sample", "estimator", "group"), o)},
+        coords={
+            "sample": ["S1", "S2"],
+            "estimator": ["measure", "dmd_prior", "kf"],
+            "group": ["displacements", "all", "measured"],
+        },
+        attrs={"primary_filter": "kf"},
+    )
+    sm = summarize(ds)
+    assert sm["kalman"] is None and sm["ratio"] is None  # not the mean of S1 alone
+    assert sm["measure"] == pytest.approx(0.45)

@@ -219,7 +219,7 @@ def summarize(ds: xr.Dataset) -> dict[str, object]:
     o = ds["rmse_overall"].sel(group="displacements")
     extra = ("sample",) if "sample" in o.dims else ()
     dims = [d for d in o.dims if d != "estimator"]
-    mean = o.mean(dims) if dims else o
+    mean = o.mean(dims, skipna=False) if dims else o  # a sample without a number: n/a
     out: dict[str, object] = {
         "samples": int(ds.sizes.get("sample", 1)) if extra else 1,
         "primary": prim,
@@ -231,7 +231,7 @@ def summarize(ds: xr.Dataset) -> dict[str, object]:
             out[est] = _finite(mean.sel(estimator=est))
     groups = list(ds["group"].values)
     basis = ds["rmse_overall"].sel(group="measured" if "measured" in groups else "displacements")
-    basis = basis.mean([d for d in basis.dims if d != "estimator"])
+    basis = basis.mean([d for d in basis.dims if d != "estimator"], skipna=False)
     kal, meas = _finite(basis.sel(estimator=prim)), _finite(basis.sel(estimator="measure"))
     out["ratio"] = round(kal / meas, 6) if kal is not None and meas else None
     return out

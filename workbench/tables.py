@@ -201,14 +201,14 @@ def samples_table(ds) -> object:
             _ratio(ds, s_, prim),
             *(f"{pr[k]:.4f}" if k in pr else "" for k in ("measure", "dmd", "kalman")),
         )
-    mean = o.mean("sample")
+    mean = o.mean("sample", skipna=False)  # a sample without a number makes the mean n/a
     meas, dmd, kal = (float(mean.sel(estimator=e)) for e in ("measure", "dmd_prior", prim))
     rows = [t3[s_] for s_ in map(str, ds["sample"].values) if s_ in t3]
     pm = [
         f"{sum(r[k] for r in rows) / len(rows):.4f}" if rows else ""
         for k in ("measure", "dmd", "kalman")
     ]
-    basis = ds["rmse_overall"].sel(group=_basis(ds)).mean("sample")
+    basis = ds["rmse_overall"].sel(group=_basis(ds)).mean("sample", skipna=False)
     tab.add_row(
         "mean",
         "",
