@@ -11,7 +11,8 @@ File-system faults become a :class:`~workbench.errors.StorageError` carrying one
 names the path and the cause (full disk, read-only folder, permission denied), which the
 command-line entry points print before exiting with code 2 (:func:`storage_sentence`).
 
-Also here: :func:`safe_name` (names that become path components), :data:`FILE_MODE`.
+Also here: :func:`safe_name` (names that become path components), :data:`FILE_MODE`,
+:func:`pid_exists` (whether the owner of a temporary folder or a trial still runs).
 
 This module is the lowest layer: it imports nothing else of the workbench but its errors.
 """
@@ -36,10 +37,11 @@ def _umask() -> int:
     return mask
 
 
+_UMASK = _umask()
 #: Permissions of written files: what a plain ``open`` would give (mkstemp makes them 0600).
-FILE_MODE = 0o666 & ~_umask()
+FILE_MODE = 0o666 & ~_UMASK
 #: Permissions of created folders: what a plain ``mkdir`` would give (mkdtemp makes them 0700).
-DIR_MODE = 0o777 & ~_umask()
+DIR_MODE = 0o777 & ~_UMASK
 
 _CAUSES = {
     errno.ENOSPC: "the disk is full (no space left on the device)",
@@ -301,20 +303,27 @@ def path_component(text: object, max_len: int = 200) -> str:
     return out[:max_len] or "_"
 
 
-def within(path: Path, root: Path) -> bool:
-    """Whether ``path`` lies inside ``root`` once both are resolved.
+def pid_exists(pid: int) -> bool:
+    """Whether a process of this id exists on this host (owners of temporary folders, trials).
 
     Parameters
     ----------
-    path, root : Path
-        The path and the folder it should be in.
+    pid : int
+        Process id.
 
     Returns
     -------
     bool
+        True also for a process of another user (it exists; it cannot be signalled).
     """
-    try:
-        Path(path).resolve().relative_to(Path(root).resolve())
-    except ValueError:
+    if pid <= 0:
         return False
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
     return True

@@ -76,7 +76,7 @@ import numpy as np
 
 from workbench import __version__
 from workbench.errors import DataError, StorageError
-from workbench.fsio import DIR_MODE, ensure_dir, guarded, storage_sentence
+from workbench.fsio import DIR_MODE, ensure_dir, guarded, pid_exists, storage_sentence
 from workbench.reference import paper
 from workbench.report import tables as T
 from workbench.report.document import Document, Figure, Table
@@ -418,22 +418,7 @@ def _in_use(path: Path, m: re.Match) -> bool:
         return time.time() - st.st_mtime < STALE_AFTER_S or _whole(path)
     if time.time() - max(st.st_mtime, st.st_ctime) >= STALE_AFTER_S:
         return False
-    return m["host"] != _host_tag() or _alive(int(m["pid"]))
-
-
-def _alive(pid: int) -> bool:
-    """Whether a process of this id exists on this host."""
-    if pid <= 0:
-        return False
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except OSError:  # it exists, under another user
-        return True
-    return True
+    return m["host"] != _host_tag() or pid_exists(int(m["pid"]))
 
 
 def _report_files_only(folder: Path) -> bool:

@@ -41,6 +41,7 @@ from pathlib import Path
 import optuna
 from omegaconf import DictConfig
 
+from workbench.fsio import pid_exists
 from workbench.tune.space import Param, default_params
 
 log = logging.getLogger("workbench")
@@ -133,13 +134,7 @@ def owner_alive(owner: dict) -> bool | None:
         if stat is None or stat[0] in ("Z", "X"):
             return False
         return owner.get("started") in (None, stat[1])
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
+    return pid_exists(pid)
 
 
 def abandon(study, trial, reason: str) -> bool:
