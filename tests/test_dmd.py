@@ -65,6 +65,41 @@ def test_agrees_with_pydmd_eigenvalues_but_not_its_growth_rate():
     assert abs(pydmd_growth - res.table.s[k].real) > 1.0  # ~ (cos(w dt) - 1)/dt: wrong
 
 
+@pytest.mark.filterwarnings("ignore:Input data condition number:UserWarning")
+@pytest.mark.parametrize("rank", [3, 6, 8])
+def test_the_numpy_dmd_equals_pydmd_exact_dmd(rank):
+    x, _ = damped_record()
+    x = x + 1e-4 * np.random.default_rng(rank).standard_normal(x.shape)
+    res = fit_dmd(x, DT, rank=rank)
+    ref = DMD(svd_rank=rank, exact=True).fit(x)
+    assert res.rank == rank and ref.eigs.size == rank
+    order = [int(np.argmin(np.abs(ref.eigs - e))) for e in res.eigs]  # same eigenvalue, each once
+    assert sorted(order) == list(range(rank))
+    np.testing.assert_allclose(res.eigs, ref.eigs[order], rtol=1e-10)
+    # modes are eigenvectors up to a factor; the reconstruction b_i phi_i is not
+    ours, theirs = res.modes * res.amplitudes, ref.modes[:, order] * ref.amplitudes[order]
+    np.testing.assert_allclose(ours, theirs, atol=1e-9 * np.abs(theirs).max())
+
+
+@pytest.mark.parametrize(
+    ("n", "nperseg", "nfft"), [(4000, 400, None), (4001, 333, 1603), (900, 2000, None)]
+)
+def test_welch_equals_scipy(n, nperseg, nfft):
+    import warnings
+
+    from scipy.signal import welch as scipy_welch
+
+    from workbench.models.frequency import welch
+
+    x = np.random.default_rng(n).standard_normal(n).cumsum() + 3.0
+    f, p = welch(x, 40.0, nperseg, nfft)
+    with warnings.catch_warnings():  # scipy says so when it shortens the segment to the record
+        warnings.simplefilter("ignore", UserWarning)
+        f_ref, p_ref = scipy_welch(x, fs=40.0, nperseg=nperseg, nfft=nfft)
+    np.testing.assert_array_equal(f, f_ref)
+    np.testing.assert_allclose(p, p_ref, rtol=1e-12, atol=1e-14 * p_ref.max())
+
+
 def test_energy_rank_rule_and_curve():
     x, _ = damped_record()
     x = x + 1e-3 * np.random.default_rng(5).standard_normal(x.shape)

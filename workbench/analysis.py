@@ -44,7 +44,6 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import xarray as xr
-from scipy.signal import welch
 
 from workbench import __version__
 from workbench.data import load_record
@@ -52,7 +51,7 @@ from workbench.data.schema import DISPLACEMENTS, DT, INPUTS, STATES, state_matri
 from workbench.errors import ConfigError
 from workbench.models.dmd import fit_dmd
 from workbench.models.dmdc import fit_dmdc, predict
-from workbench.models.frequency import _refine
+from workbench.models.frequency import _refine, welch
 
 #: Attribute that tells a stored analysis from an estimation result.
 KIND = "paper_analysis"

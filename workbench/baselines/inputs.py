@@ -41,12 +41,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_toeplitz
-from scipy.signal import welch
 
 from workbench.data.schema import DT
 from workbench.data.simulate.waves import excitation_transfer
 from workbench.data.simulate.wind import kaimal, rotor_averaging
 from workbench.errors import DataError
+from workbench.models.frequency import welch
 
 #: Frequency grid of the wind design (2^16 bins at 40 Hz: 0.015 mHz spacing, period 1638 s).
 _WIND_GRID = 2**16

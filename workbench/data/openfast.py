@@ -42,7 +42,6 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 from scipy.interpolate import CubicSpline
-from scipy.signal import butter, resample_poly, sosfiltfilt
 
 from workbench.data import schema
 from workbench.data.cases import get_case
@@ -691,6 +690,8 @@ def _resample(grid: _Grid, x: np.ndarray) -> np.ndarray:
     """Resample the columns of ``x`` (file samples) onto ``grid.t_out``."""
     if grid.kind == "none":
         return x
+    from scipy.signal import butter, resample_poly, sosfiltfilt  # ~0.85 s import: only when used
+
     t_eval = np.clip(grid.t_out, grid.t_file[0], grid.t_file[-1])
     if grid.kind == "spline":
         return CubicSpline(grid.t_file, x, axis=0, bc_type="not-a-knot")(t_eval)

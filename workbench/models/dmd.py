@@ -1,7 +1,10 @@
 """Exact DMD with the singular-value energy curve and a modal table (method.md §2).
 
-PyDMD is the engine: ``pydmd.DMD(svd_rank=int(r), exact=True)`` (its default ``exact=False``
-gives projected modes; an ``int`` is required because PyDMD tests ``isinstance(svd_rank, int)``).
+The steps are PyDMD's ``DMD(svd_rank=int(r), exact=True)`` (its default ``exact=False`` gives
+projected modes) written in numpy, and tests hold them equal to PyDMD to rounding: importing
+PyDMD costs about 0.8 s per process (it pulls in matplotlib and scikit-learn), and every job
+runs the paper's frequency check, which is one full-rank DMD.
+
 The rank is chosen here, explicitly or as the smallest r whose cumulative energy
 sum_{i<=r} sigma_i^2 / sum sigma^2 of the first snapshot matrix reaches a fraction (default
 0.95), and recorded with the whole energy curve. Frequencies and damping come from the
@@ -11,7 +14,6 @@ eigenvalues and our dt (:mod:`workbench.models.modal`), never from PyDMD's ``fre
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,26 +109,23 @@ def fit_dmd(snapshots: np.ndarray, dt: float, rank: int | float = 0.95) -> DMDRe
     X = [x_1 .. x_{N-1}] = U Sigma V*, truncated to r; A~ = U_r* X' V_r Sigma_r^-1;
     A~ W = W Lambda; Phi = X' V_r Sigma_r^-1 W (exact modes); b = Phi^+ x_1.
     """
-    from pydmd import DMD
-
     x = as_snapshots(snapshots)
     dt = check_dt(dt)
-    sigma = np.linalg.svd(x[:, :-1], compute_uv=False)
-    r = select_rank(sigma, rank)
-    r = min(r, x.shape[1] - 1)
-    dmd = DMD(svd_rank=int(r), exact=True)
-    with warnings.catch_warnings():  # PyDMD warns on ill-conditioned snapshots; sigma is kept
-        warnings.simplefilter("ignore", UserWarning)
-        dmd.fit(x)
-    eigs = np.asarray(dmd.eigs)
-    amps = np.asarray(dmd.amplitudes)
+    xs, ys = x[:, :-1], x[:, 1:]
+    u, sigma, vh = np.linalg.svd(xs, full_matrices=False)
+    r = min(select_rank(sigma, rank), x.shape[1] - 1)
+    u_r, s_r, v_r = u[:, :r], sigma[:r], vh[:r].conj().T
+    yv = ys @ v_r / s_r  # X' V_r Sigma_r^-1
+    eigs, w = np.linalg.eig(u_r.conj().T @ yv)  # A~ = U_r* X' V_r Sigma_r^-1
+    modes = yv @ w  # exact modes
+    amps = np.linalg.lstsq(modes, x[:, 0], rcond=None)[0]
     energy = np.cumsum(sigma**2) / np.sum(sigma**2)
     return DMDResult(
         rank=int(eigs.size),
         sigma=sigma,
         energy=energy,
         eigs=eigs,
-        modes=np.asarray(dmd.modes),
+        modes=modes,
         amplitudes=amps,
         table=modal_table(eigs, dt, amps),
         dt=dt,

@@ -6,6 +6,10 @@ the modes with Im s > 0. The FFT estimate zero-pads the (mean-removed, Hann-wind
 by ``pad`` and refines the peak by parabolic interpolation of the log magnitude — a 100 s record
 alone resolves only 2 pi / 100 = 0.063 rad/s. The Welch estimate uses ``nperseg`` samples per
 segment (recorded) with the same peak refinement.
+
+:func:`welch` is scipy.signal.welch's default estimate written in numpy (equal to it to
+rounding, tested): importing ``scipy.signal`` costs about 0.85 s per process with SciPy 1.17,
+more than the frequency check itself, and every job runs the check.
 """
 
 from __future__ import annotations
@@ -13,7 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import welch
 
 from workbench.errors import ConfigError
 from workbench.models._checks import as_snapshots, check_dt
@@ -74,6 +77,46 @@ def fft_peak(signal: np.ndarray, dt: float, pad: int = 16) -> float:
     nfft = pad * x.size
     spec = np.abs(np.fft.rfft(x, nfft)) ** 2
     return 2 * np.pi * _refine(np.fft.rfftfreq(nfft, dt), spec)
+
+
+def welch(
+    x: np.ndarray, fs: float, nperseg: int, nfft: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided Welch PSD: Hann window, 50 % overlap, mean removed per segment, mean of segments.
+
+    The same estimate as ``scipy.signal.welch(x, fs, nperseg=nperseg, nfft=nfft)`` with its
+    defaults (periodic Hann window, ``noverlap = nperseg // 2``, ``detrend="constant"``,
+    density scaling; a segment longer than the record is shortened to it).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        (N,) signal.
+    fs : float
+        Sampling frequency, Hz.
+    nperseg : int
+        Samples per segment.
+    nfft : int, optional
+        FFT length (default ``nperseg``); zero-padding refines the frequency grid.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        Frequencies f (Hz) and the PSD (units of x squared per Hz).
+    """
+    x = np.asarray(x, float)
+    nperseg = int(min(nperseg, x.size))
+    nfft = int(nfft or nperseg)
+    if nperseg < 1 or nfft < nperseg:
+        raise ConfigError(f"Welch needs 1 <= nperseg <= nfft, got {nperseg} and {nfft}.")
+    win = np.hanning(nperseg + 1)[:-1]  # periodic Hann (scipy's get_window("hann"))
+    step = nperseg - nperseg // 2
+    starts = np.arange(0, x.size - nperseg + 1, step)
+    seg = x[starts[:, None] + np.arange(nperseg)]
+    seg = (seg - seg.mean(axis=1, keepdims=True)) * win
+    p = np.abs(np.fft.rfft(seg, nfft, axis=1)) ** 2 / (fs * np.sum(win**2))
+    p[:, 1 : nfft // 2 + (nfft % 2)] *= 2.0  # one-sided: every bin but DC (and Nyquist)
+    return np.fft.rfftfreq(nfft, 1.0 / fs), p.mean(axis=0)
 
 
 def welch_peak(signal: np.ndarray, dt: float, nperseg: int) -> float:
