@@ -147,24 +147,43 @@ def test_sage_husa_estimates_a_true_r_within_20_percent():
 
 
 def test_covariances_stay_symmetric_psd_and_finite_under_outliers_and_dropouts():
+    # 100 000 filter steps: four runs of 25 000 in one batch, each with its own outliers
+    # (1 % of the values, 10 sigma), 75 gaps of 1-40 steps and one total dropout
     a, b = system(n=4, seed=6)
     q, r = 0.01 * np.eye(4), 0.2 * np.eye(4)
-    steps = 100_000
-    _, y, u = simulate(a, b, q, r, steps, seed=13)
+    runs, steps = 4, 25_000
     rng = np.random.default_rng(14)
-    out = rng.random(y.shape) < 0.01
-    y[out] += 10 * np.sqrt(0.2) * rng.choice([-1, 1], out.sum())
-    for start in rng.integers(0, steps - 50, 300):
-        y[start : start + rng.integers(1, 40), rng.integers(0, 4)] = np.nan
-    y[5000:5100] = np.nan  # a total dropout
+    ys, us = [], []
+    for i in range(runs):
+        _, y, u = simulate(a, b, q, r, steps, seed=13 + i)
+        out = rng.random(y.shape) < 0.01
+        y[out] += 10 * np.sqrt(0.2) * rng.choice([-1, 1], out.sum())
+        for start in rng.integers(0, steps - 50, 75):
+            y[start : start + rng.integers(1, 40), rng.integers(0, 4)] = np.nan
+        y[1000 + 5000 * i : 1100 + 5000 * i] = np.nan  # a total dropout
+        ys.append(y)
+        us.append(u)
     s = FilterSettings(name="all", fading=True, adapt_q=True, adapt_r=True, alpha=0.05)
-    res = run_one(y, u, a, b, q, r, s)
-    for mat in (res.Q_final[0], res.R_final[0], res.P_final[0]):
-        assert np.all(np.isfinite(mat))
-        np.testing.assert_allclose(mat, mat.T, atol=1e-12)
-        assert np.linalg.eigvalsh(mat).min() >= 0
-    assert np.all(np.isfinite(res.x_post[0, 1:]))
-    assert res.counters["psd_q"][0] + res.counters["psd_r"][0] > 0  # the safeguard fired
+    res = run_filters(
+        np.stack(ys),
+        np.stack(us),
+        np.eye(4),
+        [s] * runs,
+        FixedModel(a, b),
+        x0=np.zeros((runs, 4)),
+        p0=np.stack([np.eye(4)] * runs),
+        q0=np.stack([q] * runs),
+        r0=np.stack([r] * runs),
+        start=1,
+        dt=0.025,
+    )
+    for i in range(runs):
+        for mat in (res.Q_final[i], res.R_final[i], res.P_final[i]):
+            assert np.all(np.isfinite(mat))
+            np.testing.assert_allclose(mat, mat.T, atol=1e-12)
+            assert np.linalg.eigvalsh(mat).min() >= 0
+        assert np.all(np.isfinite(res.x_post[i, 1:]))
+        assert res.counters["psd_q"][i] + res.counters["psd_r"][i] > 0  # the safeguard fired
 
 
 def test_rts_smoother_equals_filterpy():

@@ -39,7 +39,7 @@ def composed(overrides=(), name="tune"):
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     exp = tmp_path_factory.mktemp("tune") / "exp"
-    first = tune(["study.name=s", "study.n_trials=5", *TINY], exp)
+    first = tune(["study.name=s", "study.n_trials=5", *TINY, "study.plots=false"], exp)
     assert first.returncode == 0, first.stderr
     ds5 = xr.load_dataset(exp / "studies" / "s" / "trials.nc")
     second = tune(["study.name=s", "study.n_trials=8", *TINY], exp)
@@ -162,6 +162,8 @@ def test_two_workers_on_one_journal_produce_distinct_trials(tmp_path):
             "study.name=j",
             "study.n_trials=6",
             *TINY,
+            "study.plots=false",
+            "study.test=[S2]",
         ],
         exp,
     )

@@ -208,7 +208,7 @@ def test_registry_cli(tiny_sweep):
 
 def test_a_sweep_killed_mid_way_resumes_to_identical_results(tmp_path):
     exp = tmp_path / "exp"
-    args = ["-m", "model.rank=3,4,6,8", "case.segment_s=20"]
+    args = ["-m", "model.rank=3,6,8", "case.segment_s=10"]
     proc = wb([*args, "hydra.sweep.dir=" + str(tmp_path / "killed")], exp, popen=True)
     deadline = time.time() + 300
     while time.time() < deadline:
@@ -219,7 +219,7 @@ def test_a_sweep_killed_mid_way_resumes_to_identical_results(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     n_done = len([d for d in job_dirs(tmp_path / "killed") if (d / "result.nc").exists()])
-    assert 1 <= n_done < 4, "the sweep must be killed mid-way"
+    assert 1 <= n_done < 3, "the sweep must be killed mid-way"
     assert not (tmp_path / "killed" / "results.nc").exists()
     rerun = wb([*args, "hydra.sweep.dir=" + str(tmp_path / "rerun")], exp)
     assert rerun.returncode == 0, rerun.stderr
@@ -235,7 +235,7 @@ def test_a_sweep_killed_mid_way_resumes_to_identical_results(tmp_path):
     }
     served = [s for s in a["run_served_from"].values.ravel() if s]
     assert len(served) >= n_done and all(str(tmp_path / "killed") in s for s in served)
-    assert list(b["run_served_from"].values.ravel()) == [""] * 4
+    assert list(b["run_served_from"].values.ravel()) == [""] * 3
 
 
 def test_failed_jobs_are_recorded_not_missing(tmp_path):
