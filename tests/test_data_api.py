@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 import pytest
@@ -247,3 +248,27 @@ def test_bad_sensor_settings():
         SensorModel(noise=-1)
     with pytest.raises(ConfigError, match="dropout_rate"):
         SensorModel(dropout_rate=1.5)
+
+
+def test_two_processes_needing_one_cache_entry_build_it_once(tmp_path):
+    # the second process waits on the entry's lock and then reads what the first built
+    import subprocess
+    import sys
+
+    script = (
+        "import sys, time, xarray as xr\n"
+        "from workbench.data.cache import cached_dataset\n"
+        "def build():\n"
+        "    open(sys.argv[1] + '/builds', 'a').write('x')\n"
+        "    time.sleep(1.0)\n"
+        "    return xr.Dataset({'v': ('t', [1.0, 2.0])})\n"
+        "ds, hit = cached_dataset('probe', {'k': 1}, build)\n"
+        "print(int(hit), float(ds['v'].sum()))\n"
+    )
+    env = dict(os.environ, WORKBENCH_CACHE_DIR=str(tmp_path / "cache"))
+    cmd = [sys.executable, "-c", script, str(tmp_path)]
+    procs = [subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = sorted(p.communicate(timeout=120)[0].split() for p in procs)
+    assert all(p.returncode == 0 for p in procs)
+    assert (tmp_path / "builds").read_text() == "x"  # built once
+    assert outs == [["0", "3.0"], ["1", "3.0"]]  # one built it, the other was served

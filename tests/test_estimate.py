@@ -105,10 +105,10 @@ def test_batched_samples_equal_single_runs(s5):
 
 def test_protocols_are_recorded_and_truth_is_labelled_optimistic():
     cfg = EstimationConfig(protocol="truth", keep_series=False)
-    ds = estimate("S26", cfg)
+    ds = estimate("S6", cfg)
     assert ds.attrs["protocol"] == "truth" and "optimistic" in ds.attrs["protocol_note"]
     assert "estimate" not in ds and "rmse" in ds
-    est = estimate("S26", dataclasses.replace(cfg, protocol="estimate"))
+    est = estimate("S6", dataclasses.replace(cfg, protocol="estimate"))
     assert est.attrs["protocol"] == "estimate" and np.all(np.isfinite(est["rmse"].values[:, 2:]))
 
 
@@ -182,9 +182,11 @@ def test_reduced_coordinates_at_full_rank_equal_full_coordinates(refresh, protoc
     # carry-over z <- T z, P <- T P T^T, Q <- T Q T^T at every refresh, the RTS pass and, for
     # the threshold policy, that the forecast monitor sees each forecast through the H_k of
     # its own basis (with the first basis' H the reduced runs refreshed once where the full
-    # ones did 150-426 times)
+    # ones did 150-426 times over 40 s); 15 s segments: 600 steps are enough to show it
     window = WindowConfig(rank=16, refresh=refresh, every_n=40)
-    cfg = EstimationConfig(protocol=protocol, window=window, keep_series=False, physics=False)
+    cfg = EstimationConfig(
+        protocol=protocol, window=window, keep_series=False, physics=False, segment_s=15.0
+    )
     full = estimate("S13", cfg)
     red = estimate("S13", dataclasses.replace(cfg, coordinates="reduced"))
     if refresh == "threshold":

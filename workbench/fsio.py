@@ -327,3 +327,31 @@ def pid_exists(pid: int) -> bool:
     except PermissionError:
         return True
     return True
+
+
+@contextmanager
+def build_lock(path: Path) -> Iterator[bool]:
+    """Hold an exclusive advisory lock ``path`` while building what it guards.
+
+    Two processes that need the same cache entry (two workers of a sweep, two test workers)
+    build it once: the second waits and then finds the entry. The lock file stays (it is
+    empty); the lock dies with its process, so a killed builder never blocks the next. Where
+    no lock can be taken (a read-only folder, a file system without ``flock``) the body runs
+    unlocked and the context yields ``False``.
+    """
+    try:
+        import fcntl
+
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666 & ~_umask())
+    except (ImportError, OSError):
+        yield False
+        return
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        except OSError:
+            yield False
+            return
+        yield True
+    finally:
+        os.close(fd)

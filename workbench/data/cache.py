@@ -20,7 +20,7 @@ from pathlib import Path
 import xarray as xr
 
 from workbench.errors import DataError, StorageError
-from workbench.fsio import ensure_dir, write_json_atomic, write_netcdf_atomic
+from workbench.fsio import build_lock, ensure_dir, write_json_atomic, write_netcdf_atomic
 
 
 class CacheNotWritten(UserWarning):
@@ -140,16 +140,29 @@ def cached_dataset(
         ds = build()
         ds.attrs["cache_key"] = h
         return ds, False
-    if path.exists():
+    found = _load(path)
+    if found is not None:
+        return found, True
+    with build_lock(path.with_name(f".{path.name}.lock")):  # one builder per entry at a time
+        found = _load(path)  # built by another process while this one waited
+        if found is not None:
+            return found, True
+        ds = build()
+        ds.attrs["cache_key"] = h
         try:
-            return xr.load_dataset(path), True
-        except (OSError, ValueError, RuntimeError, KeyError):
-            with contextlib.suppress(OSError):
-                path.unlink()  # unreadable entry: rebuilt below
-    ds = build()
-    ds.attrs["cache_key"] = h
-    try:
-        write_netcdf_atomic(ds, path)
-    except StorageError as exc:  # the record is right; only keeping it for the next run failed
-        warnings.warn(CacheNotWritten(f"the data cache was not updated: {exc}"), stacklevel=2)
+            write_netcdf_atomic(ds, path)
+        except StorageError as exc:  # the record is right; only keeping it failed
+            warnings.warn(CacheNotWritten(f"the data cache was not updated: {exc}"), stacklevel=2)
     return ds, False
+
+
+def _load(path: Path) -> xr.Dataset | None:
+    """The cached entry, or None when it is absent or unreadable (then it is removed)."""
+    if not path.exists():
+        return None
+    try:
+        return xr.load_dataset(path)
+    except (OSError, ValueError, RuntimeError, KeyError):
+        with contextlib.suppress(OSError):
+            path.unlink()  # unreadable entry: rebuilt by the caller
+    return None
