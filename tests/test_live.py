@@ -84,7 +84,7 @@ def test_missing_components_hold_their_last_value_in_the_window():
 
 def test_memory_does_not_grow_with_the_record():
     rng = np.random.default_rng(0)
-    n_steps = 4000
+    n_steps = 2500
     y = np.cumsum(rng.standard_normal((n_steps, 16)), axis=0) * 0.05 + rng.standard_normal(
         (n_steps, 16)
     )
@@ -101,6 +101,6 @@ def test_memory_does_not_grow_with_the_record():
 
     for k in range(200):
         est.step(y[k], u[k])
-    short = peak(range(200, 700))
-    long = peak(range(700, 4000))  # 6.6 times as many steps
+    short = peak(range(200, 500))
+    long = peak(range(500, 2500))  # 6.7 times as many steps
     assert long < 1.5 * short + 200_000

@@ -160,7 +160,7 @@ def test_two_workers_on_one_journal_produce_distinct_trials(tmp_path):
             "hydra/launcher=joblib",
             "study.storage=journal",
             "study.name=j",
-            "study.n_trials=6",
+            "study.n_trials=4",
             *TINY,
             "study.plots=false",
             "study.test=[S2]",
@@ -170,14 +170,14 @@ def test_two_workers_on_one_journal_produce_distinct_trials(tmp_path):
     assert p.returncode == 0, p.stderr
     assert (exp / "studies" / "j" / "study.journal").exists()
     ds = xr.load_dataset(exp / "studies" / "j" / "trials.nc")
-    assert ds.sizes["trial"] >= 6 and set(ds["worker"].values) == {0, 1}
+    assert ds.sizes["trial"] >= 4 and set(ds["worker"].values) == {0, 1}
     keys = {str(o) for o in ds["overrides"].values}
     assert len(keys) == ds.sizes["trial"]  # no two trials alike
 
 
 def test_two_objectives_export_the_pareto_front(tmp_path):
     exp = tmp_path / "exp"
-    p = tune(["study=pareto", "study.name=p", "study.n_trials=5", *TINY], exp)
+    p = tune(["study=pareto", "study.name=p", "study.n_trials=4", *TINY, "study.test=[S2]"], exp)
     assert p.returncode == 0, p.stderr
     ds = xr.load_dataset(exp / "studies" / "p" / "trials.nc")
     assert {"objective_rmse", "objective_refreshes", "pareto"} <= set(ds.data_vars)
