@@ -18,6 +18,12 @@ baseline:           # physics-model baselines beside the data-driven filters (wo
   input_uncertainty: 0.1  # process noise: this fraction of each input's std, through B
   warmup_s: 300.0   # seconds the physics KF runs before the segment
   bias_std: 0.005   # random-walk std of the output biases per step (normalized units)
+  # naive baselines, no turbine model (workbench.baselines.naive); each parameter chosen once
+  # on DLC1-DLC4 of the OpenFAST records and frozen (tools/calibrate_baselines.py)
+  naive: true       # kinematic_kf, random_walk_kf, lowpass beside every estimate
+  kinematic_q: 1.0  # constant-velocity KF: rate random walk, sigma_v^2 per s (flat 0.2-100)
+  random_walk_q: 0.16  # random-walk KF: sigma^2 per s
+  lowpass_hz: 1.25  # 2nd-order Butterworth cut-off, Hz
 
 job: estimate     # estimate (the filters over case.samples) | analysis (the paper's single-window
                   # analyses of DLC1/DLC2 for the report: workbench.analysis; +point=figures)

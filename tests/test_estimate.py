@@ -34,6 +34,9 @@ def test_result_dataset_structure(s5):
         "astkf_prior",
         "rts",
         "physics_kf",
+        "kinematic_kf",
+        "random_walk_kf",
+        "lowpass",
     ]
     # every variant has its own prior; dmd_prior is the primary's
     np.testing.assert_array_equal(
@@ -78,7 +81,9 @@ def test_filters_beat_the_measurement_and_the_smoother_beats_the_filter(s5):
 
 
 def test_the_smoother_smooths_the_primary_and_the_variants_are_what_runs(s5):
-    cfg = EstimationConfig(primary="kf", filters=(PRESETS["kf"],), segment_s=10.0, physics=False)
+    cfg = EstimationConfig(
+        primary="kf", filters=(PRESETS["kf"],), segment_s=10.0, physics=False, naive=False
+    )
     ds = estimate("S5", cfg)
     assert list(ds["estimator"].values) == ["measure", "dmd_prior", "kf", "kf_prior", "rts"]
     # the KF (and its prior) do not depend on which other variants run beside it

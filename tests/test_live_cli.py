@@ -202,6 +202,7 @@ def test_the_batch_command_with_one_variant_runs_the_replays_settings(name, refr
         "case.history_s=3.0" if refresh == "every" else "case.history_s=15.0",
         "case.segment_s=6.0",
         "baseline.physics=false",
+        "baseline.naive=false",
     ]
     with initialize_config_dir(config_dir=conf_dir(), version_base="1.3"):
         cfg = compose(config_name="config", overrides=overrides)

@@ -89,7 +89,8 @@ def test_tables_have_the_expected_rows_and_columns(tiny):
     _, _, results, analysis = tiny
     inp = load_inputs([results, analysis])
     t3 = T.table3(inp)
-    assert [r[0] for r in t3.rows] == ["S1", "S5", "mean"] and len(t3.columns) == 11
+    assert [r[0] for r in t3.rows] == ["S1", "S5", "mean"] and len(t3.columns) == 13
+    assert t3.columns[11] == "kinematic KF ours" and 0 < t3.rows[-1][12] < 1
     assert all(len(r) == len(t3.columns) for r in t3.rows)
     t4 = T.table4(inp)
     assert len(t4.rows) == 9 and t4.rows[-1][0] == "Overall" and len(t4.columns) == 7

@@ -81,6 +81,21 @@ def _summary_line(outcome, swept: dict, wall: float) -> str:
     )
 
 
+def _other_methods(ds, sample: str) -> str:
+    """One line: Kalman/Measure of the other filters, then of the baselines."""
+
+    def ratios(names) -> str:
+        have = [m for m in names if m in ds["estimator"].values and m != ds.attrs["primary_filter"]]
+        r = ds["ratio_to_measure"].sel(sample=sample)
+        return ", ".join(f"{m} {fmt(r.sel(estimator=m), 3)}" for m in have)
+
+    line = (
+        f"Kalman/Measure of the other methods: {ratios(('kf', 'stf', 'sage_husa', 'astkf', 'rts'))}"
+    )
+    base = ratios(("physics_kf", "physics_oracle", "kinematic_kf", "random_walk_kf", "lowpass"))
+    return f"{line}; baselines: {base}." if base else f"{line}."
+
+
 def run(cfg: DictConfig) -> int:
     """Run one job: estimate the configured samples, save the result, report it.
 
@@ -157,15 +172,7 @@ def run(cfg: DictConfig) -> int:
     elif ds.sizes.get("sample", 1) == 1:
         con.print(results_table(ds))
         sample = str(ds["sample"].values[0])
-        others = [
-            m
-            for m in ("kf", "stf", "sage_husa", "astkf", "rts", "physics_kf", "physics_oracle")
-            if m in ds["estimator"].values and m != ds.attrs["primary_filter"]
-        ]
-        ratios = ", ".join(
-            f"{m} {fmt(ds['ratio_to_measure'].sel(sample=sample, estimator=m), 3)}" for m in others
-        )
-        con.print(f"Kalman/Measure of the other methods: {ratios}.")
+        con.print(_other_methods(ds, sample))
         fe = ds["forecast_error"].sel(sample=sample).values
         con.print(
             "Forecast error of free runs from the posterior (1-5 s): "

@@ -245,6 +245,10 @@ def _baseline(cfg: DictConfig) -> dict:
         "physics_input_uncertainty": num(cfg, "baseline.input_uncertainty", float),
         "physics_warmup_s": num(cfg, "baseline.warmup_s", float),
         "physics_bias_std": num(cfg, "baseline.bias_std", float),
+        "naive": num(cfg, "baseline.naive", bool),
+        "naive_kinematic_q": num(cfg, "baseline.kinematic_q", float),
+        "naive_random_walk_q": num(cfg, "baseline.random_walk_q", float),
+        "naive_lowpass_hz": num(cfg, "baseline.lowpass_hz", float),
     }
 
 

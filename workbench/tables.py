@@ -180,10 +180,12 @@ def samples_table(ds) -> object:
         "DMD prior",
         "Kalman",
         "Kalman/Measure",
+        "kinematic KF/Measure",
         "paper Measure",
         "paper DMD",
         "paper Kalman",
     )
+    kin = "kinematic_kf" in ds["estimator"].values
     for col in cols:
         tab.add_column(col, justify="left" if col in ("sample", "DLC") else "right")
     for s_ in ds["sample"].values:
@@ -199,6 +201,7 @@ def samples_table(ds) -> object:
             fmt(dmd),
             fmt(kal),
             _ratio(ds, s_, prim),
+            _ratio(ds, s_, "kinematic_kf") if kin else "n/a",
             *(f"{pr[k]:.4f}" if k in pr else "" for k in ("measure", "dmd", "kalman")),
         )
     mean = o.mean("sample", skipna=False)  # a sample without a number makes the mean n/a
@@ -216,6 +219,9 @@ def samples_table(ds) -> object:
         fmt(dmd),
         fmt(kal),
         _quot(float(basis.sel(estimator=prim)), float(basis.sel(estimator="measure"))),
+        _quot(float(basis.sel(estimator="kinematic_kf")), float(basis.sel(estimator="measure")))
+        if kin
+        else "n/a",
         *pm,
         style="bold",
     )

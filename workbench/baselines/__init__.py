@@ -3,8 +3,18 @@
 :mod:`workbench.baselines.physics` — the physics-model Kalman filter on the built-in simulator's
 own linearisation: causal by default (``physics_kf``), and the oracle variant with whole-record
 inputs (``physics_oracle``). :mod:`workbench.baselines.inputs` — its causal input filters.
+:mod:`workbench.baselines.naive` — baselines with no turbine model at all: a constant-velocity
+(kinematic) KF per degree of freedom, a random-walk KF and a causal low-pass.
 """
 
+from workbench.baselines.naive import (
+    NAIVE,
+    NaiveSettings,
+    kinematic_kf,
+    lowpass,
+    naive_estimates,
+    random_walk_kf,
+)
 from workbench.baselines.physics import (
     PhysicsBaseline,
     PhysicsDesign,
@@ -14,6 +24,12 @@ from workbench.baselines.physics import (
 )
 
 __all__ = [
+    "NAIVE",
+    "NaiveSettings",
+    "kinematic_kf",
+    "lowpass",
+    "naive_estimates",
+    "random_walk_kf",
     "PhysicsBaseline",
     "PhysicsDesign",
     "PhysicsModel",

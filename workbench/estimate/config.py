@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, replace
 
+from workbench.baselines.naive import NaiveSettings
 from workbench.data import DT
 from workbench.errors import ConfigError
 from workbench.filters import PRESETS, FilterSettings
@@ -22,6 +23,8 @@ from workbench.models.source import RefreshPolicy
 from workbench.models.windowed import WindowConfig
 
 PROTOCOLS = ("measurement", "estimate", "truth")
+#: The naive baselines' parameters (positive numbers).
+NAIVE_KNOBS = ("naive_kinematic_q", "naive_random_walk_q", "naive_lowpass_hz")
 PHYSICS = ("causal", "oracle", "none")
 OPTIMISTIC = "optimistic: identified on clean simulation states (the paper's apparent protocol)"
 
@@ -81,6 +84,15 @@ class EstimationConfig:
     physics_bias_std : float
         Per-step random-walk standard deviation (normalized units) of output-bias states that
         absorb slow offsets between the linearisation and the record (0: none).
+    naive : bool
+        Add the naive baselines ``kinematic_kf``, ``random_walk_kf`` and ``lowpass``
+        (:mod:`workbench.baselines.naive`: no turbine model; one frozen parameter each,
+        ``naive_kinematic_q``, ``naive_random_walk_q``, ``naive_lowpass_hz``, chosen on
+        DLC1-DLC4 by ``tools/calibrate_baselines.py``).
+    naive_kinematic_q, naive_random_walk_q : float
+        Random-walk intensities (sigma^2 per second of the rate, resp. the channel).
+    naive_lowpass_hz : float
+        Cut-off of the causal Butterworth low-pass, Hz.
     q0_scale, r0_scale : float
         Multipliers of the initial process-noise covariance Q0 (the first model's residual
         covariance) and of the filter's R (the known sensor noise); 1 = the defaults. Tuning
@@ -112,6 +124,10 @@ class EstimationConfig:
     physics_input_uncertainty: float = 0.1
     physics_warmup_s: float = 300.0
     physics_bias_std: float = 0.005
+    naive: bool = True
+    naive_kinematic_q: float = 1.0
+    naive_random_walk_q: float = 0.16
+    naive_lowpass_hz: float = 1.25
     coordinates: str = "full"
     q0_scale: float = 1.0
     r0_scale: float = 1.0
@@ -123,10 +139,14 @@ class EstimationConfig:
                 "a delay embedding (delays > 1) needs the ls or proctor W-DMD, got "
                 f"method={self.window.method!r} with kinematic={self.window.kinematic}."
             )
-        for name in ("q0_scale", "r0_scale"):
+        for name in ("q0_scale", "r0_scale", *NAIVE_KNOBS):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and not isinstance(v, bool) and v > 0):
                 raise ConfigError(f"{name} must be a positive number, got {v!r}.")
+        if self.naive_lowpass_hz >= 0.5 / DT:
+            raise ConfigError(
+                f"the low-pass cut-off must be below {0.5 / DT:g} Hz, got {self.naive_lowpass_hz}."
+            )
         if self.coordinates not in ("full", "reduced"):
             raise ConfigError(f"coordinates must be 'full' or 'reduced', got {self.coordinates!r}.")
         if self.protocol not in PROTOCOLS:
@@ -168,6 +188,15 @@ class EstimationConfig:
     def to_dict(self) -> dict:
         """Plain nested dict (provenance)."""
         return asdict(self)
+
+    @property
+    def naive_settings(self) -> NaiveSettings:
+        """The naive baselines' frozen parameters."""
+        return NaiveSettings(
+            kinematic_q=self.naive_kinematic_q,
+            random_walk_q=self.naive_random_walk_q,
+            lowpass_hz=self.naive_lowpass_hz,
+        )
 
     @property
     def refresh(self) -> RefreshPolicy:

@@ -4,8 +4,8 @@
 source, sensor model): it prepares the samples (:mod:`workbench.data.prepared`), builds the
 W-DMD model source (:mod:`workbench.models.windowed_source`) under the protocol, runs every
 filter variant in one batch over all samples (:mod:`workbench.filters.engine`), smooths the
-primary (RTS), adds the physics baseline, scores everything (:mod:`.scores`) and returns one
-``xarray.Dataset`` (:mod:`.schema`). No Hydra, no files, no module-global state.
+primary (RTS), adds the physics and naive baselines, scores everything (:mod:`.scores`) and
+returns one ``xarray.Dataset`` (:mod:`.schema`). No Hydra, no files, no module-global state.
 
 Initial conditions (recorded on the result): the filters start when the first full window
 exists (``window`` snapshots into the history), with x^ = y, P0 = R0 on the measured states
@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from workbench.baselines.naive import NAIVE, naive_estimates
 from workbench.data import DT, STATES, BuiltinSource, OpenFASTSource, SensorModel, get_sample
 from workbench.data.prepared import Prepared, embed, fill_gaps, prepare
 from workbench.errors import ConfigError, DataError
@@ -35,6 +36,9 @@ from workbench.filters.astkf import project_psd
 from workbench.filters.init import residual_q0
 from workbench.models.source import ModelSource
 from workbench.models.windowed_source import OnlineWindowedSource, WindowedSource, fit_window
+
+#: Baseline columns beside the filters, in result order (those computed for every sample).
+BASELINES = ("physics_kf", "physics_oracle", *NAIVE)
 
 
 @dataclass
@@ -226,7 +230,10 @@ def prepare_batch(ids, cfg, source, sensors, say, physics=None) -> tuple[Batch, 
             record=full,
         )
         preps.append(p)
-        phys.append(physics.columns(s, source, sensors, p, cfg, full))
+        cols = physics.columns(s, source, sensors, p, cfg, full)
+        if cfg.naive:
+            cols.update(naive_columns(p, sensors, cfg))
+        phys.append(cols)
         del full  # only the stretch in use stays alive
     t_len = preps[0].xs.shape[0]
     if any(p.xs.shape[0] != t_len for p in preps):
@@ -343,7 +350,7 @@ def forecast_starts(batch: Batch, cfg: EstimationConfig) -> np.ndarray:
 def _outcome(batch: Batch, cfg: EstimationConfig, res, phys, prim, starts) -> Outcome:
     """Estimates of every estimator over the segment, scored."""
     names = [f.name for f in cfg.filters]
-    physics = [c for c in ("physics_kf", "physics_oracle") if phys and all(c in p for p in phys)]
+    physics = [c for c in BASELINES if phys and all(c in p for p in phys)]
     methods = (
         ["measure", "dmd_prior", *names, *[f"{v}_prior" for v in names]]
         + (["rts"] if cfg.smoother else [])
@@ -366,6 +373,18 @@ def _outcome(batch: Batch, cfg: EstimationConfig, res, phys, prim, starts) -> Ou
     fskill = forecast_errors(batch, cfg, res, starts)
     diags = diagnostics(res, batch, len(methods), offset=2)
     return Outcome(batch, methods, truth, est, sc, fskill, diags, frequencies(batch, cfg), res)
+
+
+def naive_columns(prep, sensors, cfg: EstimationConfig) -> dict[str, np.ndarray]:
+    """The naive baselines of one prepared sample over its segment (scaled, (T_seg, 16)).
+
+    They run from the first step of the stretch (the history is their warm-up), on the
+    measurements only (:mod:`workbench.baselines.naive`).
+    """
+    r = np.ones(len(STATES))
+    r[np.array([s in sensors.measured for s in STATES])] = prep.r_diag
+    cols = naive_estimates(prep.ys, r, prep.mean, prep.std, DT, cfg.naive_settings)
+    return {k: v[prep.seg] for k, v in cols.items()}
 
 
 def _smoothed(res) -> np.ndarray:

@@ -103,7 +103,7 @@ class Stretch:
 def replay_config(
     window: WindowConfig, settings: FilterSettings, history_s: float, segment_s: float
 ) -> EstimationConfig:
-    """The batch path's settings of a replay: one filter variant, no smoother, no physics.
+    """The batch path's settings of a replay: one filter variant, no smoother, no baselines.
 
     Parameters
     ----------
@@ -129,6 +129,7 @@ def replay_config(
         primary=settings.name,
         smoother=False,
         physics=False,
+        naive=False,
         history_s=history_s,
         segment_s=segment_s,
     )

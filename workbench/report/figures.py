@@ -57,6 +57,9 @@ _COLORS = {
     "rts": "tab:green",
     "physics_kf": "tab:cyan",
     "physics_oracle": "tab:gray",
+    "kinematic_kf": "tab:olive",
+    "random_walk_kf": "tab:pink",
+    "lowpass": "0.3",
 }
 _OPTUNA = {
     "history": "optimization history (`plot_optimization_history`)",

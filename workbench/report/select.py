@@ -42,6 +42,9 @@ LABELS = {
     "rts": "RTS (smoother)",
     "physics_kf": "physics KF",
     "physics_oracle": "physics oracle (not causal)",
+    "kinematic_kf": "kinematic KF (no model)",
+    "random_walk_kf": "random-walk KF (no model)",
+    "lowpass": "causal low-pass (no model)",
 }
 
 

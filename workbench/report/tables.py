@@ -236,10 +236,13 @@ def table3(inp: Inputs) -> Table:
     prim = primary(res)
     ref = paper()["table3"]["rows"]
     rows, acc = [], []
+    has_kin = "kinematic_kf" in [str(e) for e in res["estimator"].values]
+    kin_all = overall(res, b, "kinematic_kf") if has_kin else None
     for s in _samples(res):
         o = {e: overall(res, b, e) for e in ("measure", "dmd_prior", prim)}
         vals = [_pick(o[e], s) for e in ("measure", "dmd_prior", prim)]
         all16 = _pick(overall(res, b, prim, group="all"), s)
+        kin = _pick(kin_all, s) if has_kin else np.nan
         if all(np.isnan(v) for v in vals):
             continue
         r = ref.get(s, {})
@@ -257,10 +260,12 @@ def table3(inp: Inputs) -> Table:
                 pr,
                 vals[2] / vals[0] if vals[0] else np.nan,
                 all16,
+                kin,
+                kin / vals[0] if vals[0] else np.nan,
             ]
         )
         acc.append([r.get("measure", np.nan), vals[0], r.get("dmd", np.nan), vals[1]])
-        acc[-1] += [r.get("kalman", np.nan), vals[2], pr, rows[-1][9], all16]
+        acc[-1] += [r.get("kalman", np.nan), vals[2], pr, rows[-1][9], all16, kin, rows[-1][12]]
     if rows:
         mean = np.nanmean(np.array(acc, float), axis=0)
         rows.append(["mean", "", *mean.tolist()])
@@ -279,11 +284,16 @@ def table3(inp: Inputs) -> Table:
             "Kalman/Measure paper",
             "Kalman/Measure ours",
             f"{LABELS.get(prim, prim)} ours, 16 states",
+            "kinematic KF ours",
+            "kinematic KF/Measure ours",
         ],
         rows,
         "Normalized units (each channel z-scored by its noisy segment measurement). Overall = "
-        "RMS over the 8 displacement channels (Table 4's Overall row equals it); the last column "
-        "is over all 16 states. The ratio Kalman/Measure is the comparable figure across set-ups.",
+        "RMS over the 8 displacement channels (Table 4's Overall row equals it); the "
+        "'16 states' column is over all 16 states. The ratio Kalman/Measure is the comparable "
+        "figure across set-ups. The kinematic KF knows nothing about the turbine: a "
+        "constant-velocity KF per degree of freedom on the measured displacement and rate "
+        "(workbench.baselines.naive), the baseline a data-driven model has to beat.",
     )
 
 

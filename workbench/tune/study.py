@@ -87,6 +87,7 @@ def evaluate(cfg: DictConfig, samples: list[str], chunk: int, report=None) -> di
         filters=(prim,),
         smoother=False,
         physics=False,
+        naive=False,
         keep_series=False,
         diagnostics=False,
     )
