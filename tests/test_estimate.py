@@ -253,3 +253,19 @@ def test_delay_embedding_estimates_the_current_block():
     with pytest.raises(ConfigError, match="delay embedding"):
         EstimationConfig(window=WindowConfig(method="iv", rank=16, length=2000, delays=2))
     assert a.attrs["settings"] != b.attrs["settings"]
+
+
+def test_uncertainty_is_stored_and_the_measurement_band_covers_95_percent(s5):
+    cov = s5["coverage_2sigma_overall"].sel(sample="S5", group="all")
+    assert abs(float(cov.sel(estimator="measure")) - 0.954) < 0.02  # the known sensor noise
+    for name in ("kf", "astkf", "kinematic_kf", "random_walk_kf"):
+        assert 0 < float(cov.sel(estimator=name)) <= 1, name
+    assert np.isnan(cov.sel(estimator=["rts", "physics_kf", "lowpass", "dmd_prior"])).all()
+    sd = s5["estimate_std"].sel(sample="S5", estimator="astkf")
+    assert sd.attrs["units"] == "see variable_units" and (sd > 0).all()
+    # physical units: the scaled posterior std times the channel's scale
+    assert float(sd.sel(variable="PtfmSurge").mean()) > float(sd.sel(variable="PtfmPitch").mean())
+    nees = s5["nees_mean"].sel(sample="S5")
+    assert np.isfinite(nees.sel(estimator=["kf", "stf", "sage_husa", "astkf"])).all()
+    lo, hi = s5["nees_mean"].attrs["chi2_band_95"]
+    assert lo < 1 < hi

@@ -273,9 +273,11 @@ def naive_estimates(
 
     Returns
     -------
-    dict of numpy.ndarray
-        Column name -> (T, 16) scaled estimates.
+    (dict, dict) of numpy.ndarray
+        Column name -> (T, 16) scaled estimates, and -> (T, 16) their posterior variances
+        (the two Kalman filters only; the low-pass has none).
     """
-    kin, _ = kinematic_kf(ys, r_diag, mean, std, dt, s.kinematic_q)
-    rw, _ = random_walk_kf(ys, r_diag, dt, s.random_walk_q)
-    return {"kinematic_kf": kin, "random_walk_kf": rw, "lowpass": lowpass(ys, dt, s.lowpass_hz)}
+    kin, kin_var = kinematic_kf(ys, r_diag, mean, std, dt, s.kinematic_q)
+    rw, rw_var = random_walk_kf(ys, r_diag, dt, s.random_walk_q)
+    est = {"kinematic_kf": kin, "random_walk_kf": rw, "lowpass": lowpass(ys, dt, s.lowpass_hz)}
+    return est, {"kinematic_kf": kin_var, "random_walk_kf": rw_var}

@@ -30,7 +30,7 @@ from workbench.estimate.config import EstimationConfig
 from workbench.estimate.diagnostics import diagnostics, forecast_errors, frequencies
 from workbench.estimate.physics import PhysicsColumns
 from workbench.estimate.schema import Outcome, to_dataset
-from workbench.estimate.scores import score
+from workbench.estimate.scores import coverage, score
 from workbench.filters import rts_smooth, run_filters
 from workbench.filters.astkf import project_psd
 from workbench.filters.init import residual_q0
@@ -145,6 +145,7 @@ def estimate(
         store_cov=prim & cfg.smoother,
         store_models=prim & cfg.diagnostics,
         model_steps=starts + 1,
+        truth=np.stack([p.xs for p in batch.preps]) if cfg.diagnostics else None,
     )
     return assemble(batch, cfg, res, phys, moved=getattr(src, "moved", None))
 
@@ -368,23 +369,50 @@ def _outcome(batch: Batch, cfg: EstimationConfig, res, phys, prim, starts) -> Ou
         est[s_of[res.cov_runs], methods.index("rts")] = _smoothed(res)[..., :n]
     for c in physics:
         est[:, methods.index(c)] = np.stack([p[c] for p in phys])
+    sd = _uncertainty(batch, res, phys, methods, est.shape, names)
     ids = [p.sample for p in batch.preps]
     sc = score(est, truth, np.stack([p.std for p in batch.preps]), batch.measured, methods, ids)
     fskill = forecast_errors(batch, cfg, res, starts)
     diags = diagnostics(res, batch, len(methods), offset=2)
-    return Outcome(batch, methods, truth, est, sc, fskill, diags, frequencies(batch, cfg), res)
+    cov = coverage(est, sd, truth, batch.measured)
+    out = Outcome(batch, methods, truth, est, sc, fskill, diags, frequencies(batch, cfg), res)
+    out.sd, out.coverage = sd, cov
+    return out
+
+
+def _uncertainty(batch: Batch, res, phys, methods, shape, names) -> np.ndarray:
+    """(S, M, T, 16) posterior standard deviations, scaled (NaN: the estimator has none).
+
+    The measurement's is the known sensor noise; the filter variants' the square root of
+    diag(P_k); the naive Kalman filters' their own; priors, the smoother, the low-pass and
+    the physics baselines have none here.
+    """
+    n = len(STATES)
+    sd = np.full(shape, np.nan)
+    for i, p in enumerate(batch.preps):
+        noise = np.full(n, np.nan)
+        noise[batch.measured] = np.sqrt(p.r_diag)
+        sd[i, 0] = noise
+    sd[batch.sample, 2 + batch.variant] = np.sqrt(res.p_diag[..., :n])
+    for c in methods:
+        if phys and all(f"{c}:var" in p for p in phys):
+            sd[:, methods.index(c)] = np.sqrt(np.stack([p[f"{c}:var"] for p in phys]))
+    return sd
 
 
 def naive_columns(prep, sensors, cfg: EstimationConfig) -> dict[str, np.ndarray]:
     """The naive baselines of one prepared sample over its segment (scaled, (T_seg, 16)).
 
     They run from the first step of the stretch (the history is their warm-up), on the
-    measurements only (:mod:`workbench.baselines.naive`).
+    measurements only (:mod:`workbench.baselines.naive`). The posterior variances of the
+    two Kalman filters come as ``"<name>:var"``.
     """
     r = np.ones(len(STATES))
     r[np.array([s in sensors.measured for s in STATES])] = prep.r_diag
-    cols = naive_estimates(prep.ys, r, prep.mean, prep.std, DT, cfg.naive_settings)
-    return {k: v[prep.seg] for k, v in cols.items()}
+    est, var = naive_estimates(prep.ys, r, prep.mean, prep.std, DT, cfg.naive_settings)
+    out = {k: v[prep.seg] for k, v in est.items()}
+    out.update({f"{k}:var": v[prep.seg] for k, v in var.items()})
+    return out
 
 
 def _smoothed(res) -> np.ndarray:

@@ -15,6 +15,7 @@ DIAGNOSTICS = (
     "lambda_mean",
     "lambda_max",
     "nis_mean",
+    "nees_mean",
     "refresh_count",
     "psd_q_count",
     "psd_r_count",
@@ -106,11 +107,38 @@ def diagnostics(res, batch, n_methods: int, offset: int) -> dict[str, np.ndarray
         out["lambda_mean"][s, m] = res.lam.mean(axis=1)
         out["lambda_max"][s, m] = res.lam.max(axis=1)
         out["nis_mean"][s, m] = np.nanmean(res.nis / np.maximum(res.n_obs, 1), axis=1)
+        if np.isfinite(res.nees).any():  # per state (1 for a consistent filter); needs truth
+            out["nees_mean"][s, m] = np.nanmean(res.nees, axis=1) / len(STATES)
     out["refresh_count"][s, m] = res.refreshed.sum(axis=1)
     out["psd_q_count"][s, m] = res.counters["psd_q"]
     out["psd_r_count"][s, m] = res.counters["psd_r"]
     out["lambda_capped_count"][s, m] = res.counters["lambda_capped"]
     return out
+
+
+def chi2_band(dof: float, level: float = 0.95) -> tuple[float, float]:
+    """Two-sided band of a chi-square variable over its degrees of freedom, chi2_dof / dof.
+
+    Wilson-Hilferty's cube-root normal approximation (within 1 % of the exact quantiles from
+    10 degrees of freedom on), so that no statistics library is needed. For the mean NIS (or
+    NEES) per degree of freedom over N steps of q channels, ``dof = N q`` if the steps were
+    independent; correlated steps widen the true band.
+
+    Parameters
+    ----------
+    dof : float
+        Degrees of freedom.
+    level : float
+        Coverage of the band (0.95 or 0.99).
+
+    Returns
+    -------
+    (float, float)
+        Lower and upper bound of chi2_dof / dof.
+    """
+    z = {0.95: 1.959963984540054, 0.99: 2.5758293035489004}[level]
+    a = 2.0 / (9.0 * dof)
+    return (1.0 - a - z * np.sqrt(a)) ** 3, (1.0 - a + z * np.sqrt(a)) ** 3
 
 
 def frequencies(batch, cfg) -> np.ndarray:

@@ -17,7 +17,7 @@ from workbench import __version__
 from workbench.data import DT, STATES, get_sample
 from workbench.data.schema import INPUTS, units
 from workbench.estimate.config import OPTIMISTIC
-from workbench.estimate.diagnostics import DIAGNOSTICS
+from workbench.estimate.diagnostics import DIAGNOSTICS, chi2_band
 from workbench.estimate.scores import GROUPS, Scores
 
 SCALED = {"units": "1", "scaling": "per-channel z-score of the noisy segment measurements"}
@@ -47,6 +47,10 @@ class Outcome:
         The filter runs (refresh flags).
     moved : numpy.ndarray
         (S,) eigenvalues moved by the stabilisation.
+    sd : numpy.ndarray
+        (S, M, T, 16) posterior standard deviations, scaled (NaN: the estimator has none).
+    coverage : dict of numpy.ndarray
+        ``variable`` (S, M, 16) and ``overall`` (S, M, 3): +-2 sigma coverage.
     """
 
     batch: object
@@ -59,6 +63,8 @@ class Outcome:
     freq: np.ndarray
     res: object
     moved: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    sd: np.ndarray | None = None
+    coverage: dict | None = None
 
 
 def to_dataset(out: Outcome, cfg) -> xr.Dataset:
@@ -210,11 +216,36 @@ def _variables(out: Outcome, cfg) -> dict:
             {"units": "rad/s", "long_name": "Welch peak of heave"},
         ),
     }
+    if out.coverage is not None:
+        dv["coverage_2sigma"] = (
+            ("sample", "estimator", "variable"),
+            out.coverage["variable"],
+            {
+                "units": "1",
+                "long_name": "fraction of the segment's true values inside the estimate's "
+                "+-2 sigma band (0.954 for a consistent filter; NaN: no uncertainty)",
+            },
+        )
+        dv["coverage_2sigma_overall"] = (
+            ("sample", "estimator", "group"),
+            out.coverage["overall"],
+            {"units": "1", "long_name": "+-2 sigma coverage over the channels of the group"},
+        )
     for d in DIAGNOSTICS:
         dv[d] = (
             ("sample", "estimator"),
             out.diags[d],
             {"units": "1", "long_name": d.replace("_", " ")},
+        )
+    n_seg, q = out.truth.shape[1], int(out.batch.measured.sum())
+    for d, dof, what in (("nis_mean", q, "measured rows"), ("nees_mean", len(STATES), "states")):
+        lo, hi = chi2_band(n_seg * dof)
+        dv[d][2].update(
+            long_name=f"{d.split('_')[0].upper()} per degree of freedom ({what}), mean over "
+            "the segment (1 for a consistent filter)",
+            chi2_band_95=[lo, hi],
+            chi2_band_note="95 % band of the mean if the steps were independent; "
+            "correlated steps widen it",
         )
     return dv
 
@@ -243,6 +274,19 @@ def _series(dv: dict, coords: dict, out: Outcome, cfg, ids: list[str]) -> None:
         est,
         {**SCALED, "long_name": "estimate of the state"},
     )
+    if out.sd is not None:
+        sd = out.sd * np.stack([p.std for p in preps])[:, None, None, :]
+        if cfg.keep_series is not True:
+            sd[hide] = np.nan
+        dv["estimate_std"] = (
+            ("sample", "estimator", "step", "variable"),
+            sd,
+            {
+                "units": "see variable_units",
+                "long_name": "posterior standard deviation of the estimate, physical units "
+                "(the estimator's own; NaN where it has none)",
+            },
+        )
 
 
 def _attrs(out: Outcome, cfg) -> dict:

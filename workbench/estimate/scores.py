@@ -110,6 +110,44 @@ def measured_disp(measured: tuple[str, ...]) -> np.ndarray:
     return np.array([i for i in range(N_DISP) if STATES[i] in measured], dtype=int)
 
 
+def coverage(
+    est: np.ndarray, sd: np.ndarray, truth: np.ndarray, measured: np.ndarray
+) -> dict[str, np.ndarray]:
+    """Fraction of true values inside the estimate's +-2 sigma band (0.954 if consistent).
+
+    Parameters
+    ----------
+    est, sd : numpy.ndarray
+        (S, M, T, 16) estimates and their standard deviations (NaN: none), scaled.
+    truth : numpy.ndarray
+        (S, T, 16) true states, scaled.
+    measured : numpy.ndarray
+        (16,) bool, measured states.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``variable``: (S, M, 16) per state; ``overall``: (S, M, 3) over the channels of
+        :data:`GROUPS`; NaN where no step has a band.
+    """
+    out_v, out_g = [], []
+    n = truth.shape[-1]
+    groups = (
+        np.arange(N_DISP),
+        np.arange(n),
+        measured_disp(tuple(np.array(STATES)[np.asarray(measured, bool)])),
+    )
+    for i in range(est.shape[0]):  # one sample at a time (bounded temporaries)
+        ok = np.isfinite(sd[i]) & np.isfinite(est[i]) & np.isfinite(truth[i, None])
+        inside = (np.abs(est[i] - truth[i, None]) <= 2.0 * sd[i]) & ok
+        cnt, hit = ok.sum(axis=1), inside.sum(axis=1)  # (M, 16)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out_v.append(np.where(cnt > 0, hit / np.maximum(cnt, 1), np.nan))
+            g = [hit[:, c].sum(-1) / cnt[:, c].sum(-1) for c in groups]
+        out_g.append(np.stack(g, axis=-1))
+    return {"variable": np.stack(out_v), "overall": np.stack(out_g)}
+
+
 def ratio_to_measure(overall: np.ndarray) -> np.ndarray:
     """Each estimator's overall RMSE over that of the raw measurement (estimator 0).
 

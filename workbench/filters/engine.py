@@ -328,6 +328,13 @@ class FilterResult:
         when the source works in reduced coordinates (x = U^_k z).
     lam, nis, n_obs : numpy.ndarray
         (B, T') fading factor, normalised innovation squared g^T S^-1 g, observed rows.
+    p_diag : numpy.ndarray
+        (B, T', n) posterior variances diag(P_k) in the full state (diag(U P_z U^T) in
+        reduced coordinates): the filter's own uncertainty.
+    nees : numpy.ndarray
+        (B, T') normalised estimation error squared e^T P^-1 e over the first ``truth`` states
+        when a truth was given (a diagnostic: the filter never sees it), NaN otherwise and in
+        reduced coordinates (P there is singular in the full state).
     refreshed : numpy.ndarray
         (B, T') bool, a new model took over at this step.
     forecast_error, threshold : numpy.ndarray
@@ -352,6 +359,8 @@ class FilterResult:
     lam: np.ndarray
     nis: np.ndarray
     n_obs: np.ndarray
+    p_diag: np.ndarray
+    nees: np.ndarray
     refreshed: np.ndarray
     forecast_error: np.ndarray
     threshold: np.ndarray
@@ -375,8 +384,11 @@ class FilterResult:
 class _Recorder:
     """Allocates and fills the per-step outputs of :func:`run_filters`."""
 
-    def __init__(self, bsz, t_len, first, n_full, cov_runs, model_runs, model_steps) -> None:
+    def __init__(
+        self, bsz, t_len, first, n_full, cov_runs, model_runs, model_steps, truth=None
+    ) -> None:
         tl = t_len - first
+        self.truth = truth  # (B, T, n_t) per run, or None
         self.first, self.cov_runs, self.model_runs = first, cov_runs, model_runs
         self.model_steps = np.asarray(model_steps, int)
         self.x_post = np.full((bsz, tl, n_full), np.nan)
@@ -384,21 +396,32 @@ class _Recorder:
         self.lam = np.ones((bsz, tl))
         self.nis = np.full((bsz, tl), np.nan)
         self.n_obs = np.zeros((bsz, tl), int)
+        self.p_diag = np.full((bsz, tl, n_full), np.nan)
+        self.nees = np.full((bsz, tl), np.nan)
         self.refreshed = np.zeros((bsz, tl), bool)
         self.ferr = np.full((bsz, tl), np.nan)
         self.cov: dict[str, np.ndarray] = {}
         self.models: dict[str, np.ndarray] = {}
 
-    def posterior(self, k: int, x: np.ndarray, u: np.ndarray | None) -> None:
-        """The posterior at step k (lifted to the full state when a basis U is given)."""
-        if k >= self.first:
-            self.x_post[:, k - self.first] = x if u is None else _lift(u, x)
+    def posterior(self, k: int, x: np.ndarray, p: np.ndarray, u: np.ndarray | None) -> None:
+        """The posterior at step k and its variances (lifted when a basis U is given)."""
+        if k < self.first:
+            return
+        j = k - self.first
+        if u is None:
+            self.x_post[:, j] = x
+            self.p_diag[:, j] = np.einsum("bii->bi", p)
+        else:
+            self.x_post[:, j] = _lift(u, x)
+            self.p_diag[:, j] = np.einsum("bnr,brs,bns->bn", u, p, u)
+        if self.truth is not None and u is None:
+            self.nees[:, j] = nees(self.truth[:, k], x, p)
 
     def step(self, k: int, out: StepOutput, bank: FilterBank, model: ModelStep) -> None:
         j = k - self.first
         if j < 0:
             return
-        self.posterior(k, bank.x, model.U)
+        self.posterior(k, bank.x, bank.P, model.U)
         self.x_prior[:, j] = out.x_prior if model.U is None else _lift(model.U, out.x_prior)
         self.lam[:, j], self.nis[:, j], self.n_obs[:, j] = out.lam, out.nis, out.n_obs
         self.refreshed[:, j] = model.refreshed
@@ -430,6 +453,26 @@ class _Recorder:
         self.models["A"][:, i], self.models["B"][:, i] = a, b
 
 
+def nees(truth: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Normalised estimation error squared e^T P^-1 e over the first n_t states.
+
+    Parameters
+    ----------
+    truth : numpy.ndarray
+        (B, n_t) true states.
+    x, p : numpy.ndarray
+        (B, n) posteriors and (B, n, n) their covariances (n >= n_t).
+
+    Returns
+    -------
+    numpy.ndarray
+        (B,); chi-square with n_t degrees of freedom for a consistent filter.
+    """
+    nt = truth.shape[1]
+    e = truth - x[:, :nt]
+    return np.einsum("bi,bi->b", e, np.linalg.solve(p[:, :nt, :nt], e[:, :, None])[..., 0])
+
+
 def _lift(u: np.ndarray, z: np.ndarray) -> np.ndarray:
     return (u @ z[:, :, None])[..., 0]
 
@@ -454,6 +497,7 @@ def run_filters(
     store_cov: np.ndarray | None = None,
     store_models: np.ndarray | None = None,
     model_steps: np.ndarray | None = None,
+    truth: np.ndarray | None = None,
 ) -> FilterResult:
     """Run a batch of filters over records.
 
@@ -491,6 +535,9 @@ def run_filters(
         (B,) runs whose full-state models are stored at ``model_steps``.
     model_steps : numpy.ndarray of int, optional
         Absolute steps at which ``store_models`` runs keep their model.
+    truth : numpy.ndarray, optional
+        (S, T, n_t) true values of the first n_t states, per record, for the NEES diagnostic
+        only (never used by the filters).
 
     Returns
     -------
@@ -521,8 +568,9 @@ def run_filters(
                 np.nonzero(mask(store_cov))[0],
                 np.nonzero(mask(store_models))[0],
                 np.zeros(0, int) if model_steps is None else model_steps,
+                None if truth is None else np.asarray(truth, float)[rows],
             )
-            rec.posterior(start - 1, bank.x, step.U if step.T is None else None)
+            rec.posterior(start - 1, bank.x, bank.P, step.U if step.T is None else None)
         out = bank.step(step, u[rows, k - 1], y[rows, k], u[rows, k])
         rec.step(k, out, bank, step)
         if k + 1 < t_len:
@@ -543,6 +591,8 @@ def _result(rec: _Recorder, bank: FilterBank, tracker) -> FilterResult:
         lam=rec.lam,
         nis=rec.nis,
         n_obs=rec.n_obs,
+        p_diag=rec.p_diag,
+        nees=rec.nees,
         refreshed=rec.refreshed,
         forecast_error=rec.ferr,
         threshold=tracker.threshold,

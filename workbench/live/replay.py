@@ -41,7 +41,7 @@ from workbench.data.sensors import Scaler
 from workbench.errors import ConfigError, DataError
 from workbench.estimate import N_DISP, EstimationConfig
 from workbench.estimate.core import Batch, assemble, forecast_starts, prepare_batch
-from workbench.filters.engine import FilterResult
+from workbench.filters.engine import FilterResult, nees
 from workbench.filters.settings import FilterSettings
 from workbench.live.estimator import Estimator
 from workbench.models.windowed import WindowConfig
@@ -322,6 +322,9 @@ class ResultRecorder:
         self.lam, self.nis = np.ones((1, tl)), np.full((1, tl), np.nan)
         self.n_obs, self.refreshed = np.zeros((1, tl), int), np.zeros((1, tl), bool)
         self.ferr = np.full((1, tl), np.nan)
+        self.p_diag = np.full((1, tl, n), np.nan)
+        self.nees = np.full((1, tl), np.nan)
+        self.truth = self.batch.preps[0].xs if self.cfg.diagnostics else None
         self.model_steps = forecast_starts(self.batch, self.cfg) + 1
         self._model_at = {int(k): i for i, k in enumerate(self.model_steps)}
         self.a_models = np.full((1, self.model_steps.size, n, n), np.nan)
@@ -344,6 +347,9 @@ class ResultRecorder:
             return
         info = est.info
         self.x_post[0, j] = est.bank.x[0]
+        self.p_diag[0, j] = np.diagonal(est.bank.P[0])
+        if self.truth is not None:
+            self.nees[0, j] = nees(self.truth[k][None], est.bank.x, est.bank.P)[0]
         self.x_prior[0, j] = est.scaler.transform(info.x_prior)
         self.lam[0, j], self.nis[0, j], self.n_obs[0, j] = info.lam, info.nis, info.n_obs
         self.refreshed[0, j] = info.refreshed
@@ -371,6 +377,8 @@ class ResultRecorder:
             lam=self.lam,
             nis=self.nis,
             n_obs=self.n_obs,
+            p_diag=self.p_diag,
+            nees=self.nees,
             refreshed=self.refreshed,
             forecast_error=self.ferr,
             threshold=np.array(est.tracker.threshold, float),
