@@ -254,31 +254,33 @@ def cmd_compare(args) -> int:
             estimators += [str(e) for e in ds["estimator"].values if str(e) not in estimators]
     # each variant's own prior stays in the result file; the table shows the primary's
     estimators = [e for e in estimators if e == "dmd_prior" or not e.endswith("_prior")]
-    tab = Table(title="overall RMSE (8 displacement channels, normalized; mean over samples)")
-    tab.add_column("run", no_wrap=True)
-    for k in keys:
-        tab.add_column(k)
-    tab.add_column("status")
-    tab.add_column("samples", justify="right")
-    for e in estimators:
-        tab.add_column(e, justify="right")
-    for job, (prov, ds), st in zip(jobs, loaded, settings, strict=True):
+    labels = []
+    for job in jobs:
         try:
-            label = short_id(str(job.relative_to(root)))
+            labels.append(short_id(str(job.relative_to(root))))
         except ValueError:
-            label = str(job)
-        vals = [""] * len(estimators)
-        n = ""
+            labels.append(str(job))
+    runs_tab = Table(title="runs compared")
+    for col in ("run", *keys, "status", "samples"):
+        runs_tab.add_column(col, no_wrap=col == "run")
+    # one row per estimator, one column per run: the baselines make the estimator list long
+    tab = Table(title="overall RMSE (8 displacement channels, normalized; mean over samples)")
+    tab.add_column("estimator", no_wrap=True)
+    cols = []
+    for label, (prov, ds), st in zip(labels, loaded, settings, strict=True):
+        n, vals = "", {}
         if ds is not None:
             o = ds["rmse_overall"].sel(group="displacements")
             o = o.mean([d for d in o.dims if d != "estimator"])
-            vals = [
-                f"{float(o.sel(estimator=e)):.4f}" if e in o["estimator"].values else ""
-                for e in estimators
-            ]
+            vals = {str(e): f"{float(o.sel(estimator=e)):.4f}" for e in o["estimator"].values}
             n = str(ds.sizes.get("sample", 1))
-        tab.add_row(label, *(_fmt(st.get(k)) for k in keys), prov.get("status", "?"), n, *vals)
+        runs_tab.add_row(label, *(_fmt(st.get(k)) for k in keys), prov.get("status", "?"), n)
+        tab.add_column(label, justify="right")
+        cols.append(vals)
+    for e in estimators:
+        tab.add_row(e, *(c.get(e, "") for c in cols))
     con = console()
+    con.print(runs_tab)
     con.print(tab)
     if not keys:
         con.print("(the runs have the same key settings; see `show --config` for the rest)")

@@ -125,6 +125,7 @@ def _sequential_update(x, p, obs, r) -> tuple[np.ndarray, np.ndarray]:
     for j in (0, 1):
         ok = np.isfinite(obs[:, j])
         s = p[:, j, j] + r[:, j]
+        ok &= s > 0  # an exact measurement of an exactly known state: nothing to update
         gain = np.where(ok[:, None], p[:, :, j] / np.where(ok, s, 1.0)[:, None], 0.0)
         x = x + gain * np.where(ok, obs[:, j] - x[:, j], 0.0)[:, None]
         p = p - gain[:, :, None] * p[:, j, None, :]
@@ -160,8 +161,8 @@ def random_walk_kf(
     for k in range(t_len):
         if k:
             p = p + q * dt
-        ok = np.isfinite(y[k])
-        gain = np.where(ok, p / (p + r_diag), 0.0)
+        ok = np.isfinite(y[k]) & (p + r_diag > 0)
+        gain = np.where(ok, p / np.where(ok, p + r_diag, 1.0), 0.0)
         x = x + gain * np.where(ok, y[k] - x, 0.0)
         p = (1.0 - gain) * p
         out[k], var[k] = x, p

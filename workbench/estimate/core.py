@@ -401,11 +401,25 @@ def _uncertainty(batch: Batch, res, phys, methods, shape, names) -> np.ndarray:
 
 
 def naive_columns(prep, sensors, cfg: EstimationConfig) -> dict[str, np.ndarray]:
-    """The naive baselines of one prepared sample over its segment (scaled, (T_seg, 16)).
+    """The naive baselines of one prepared sample over its segment.
 
     They run from the first step of the stretch (the history is their warm-up), on the
-    measurements only (:mod:`workbench.baselines.naive`). The posterior variances of the
-    two Kalman filters come as ``"<name>:var"``.
+    measurements only (:mod:`workbench.baselines.naive`).
+
+    Parameters
+    ----------
+    prep : Prepared
+        The sample.
+    sensors : SensorModel
+        Which states are measured.
+    cfg : EstimationConfig
+        The frozen parameters (``naive_*``).
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        Name -> (T_seg, 16) scaled estimates; the two Kalman filters' posterior variances
+        as ``"<name>:var"``.
     """
     r = np.ones(len(STATES))
     r[np.array([s in sensors.measured for s in STATES])] = prep.r_diag

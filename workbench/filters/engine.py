@@ -470,7 +470,17 @@ def nees(truth: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
     """
     nt = truth.shape[1]
     e = truth - x[:, :nt]
-    return np.einsum("bi,bi->b", e, np.linalg.solve(p[:, :nt, :nt], e[:, :, None])[..., 0])
+    pt = p[:, :nt, :nt]
+    try:
+        return np.einsum("bi,bi->b", e, np.linalg.solve(pt, e[:, :, None])[..., 0])
+    except np.linalg.LinAlgError:  # a singular P (noise-free sensors): NaN for that run
+        out = np.full(e.shape[0], np.nan)
+        for i in range(e.shape[0]):
+            try:
+                out[i] = e[i] @ np.linalg.solve(pt[i], e[i])
+            except np.linalg.LinAlgError:
+                pass
+        return out
 
 
 def _lift(u: np.ndarray, z: np.ndarray) -> np.ndarray:
