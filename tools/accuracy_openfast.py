@@ -90,7 +90,7 @@ def _diagnosis(ds, protocol: str) -> list[str]:
         def m(name, sel=sel):
             return float(ds[name].sel(sel).mean())
 
-        cov = float(ds["coverage_2sigma_overall"].sel(sel, group="all").mean())
+        cov = float(ds["coverage_2sigma_overall"].sel(estimator=e, group="all").mean())
         lines.append(
             f"| {e} | {m('ratio_to_measure'):.3f} | {m('lambda_mean'):.2f} | "
             f"{m('lambda_max'):.1f} | {m('lambda_capped_count'):.0f} | {m('psd_q_count'):.0f} | "

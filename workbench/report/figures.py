@@ -881,6 +881,18 @@ def fig17_forecast_dlc2(inputs: Inputs, out_dir: Path) -> Figure:
     )
 
 
+def _std_series(results: xr.Dataset, sel: dict, sample: str, estimator: str):
+    """(step, ch) posterior standard deviation of one estimator (physical), or None."""
+    if "estimate_std" not in results:
+        return None
+    ds = _at(results, sel)
+    if "sample" in ds.dims:
+        ds = ds.sel(sample=sample)
+    sd = ds["estimate_std"].sel(estimator=estimator, variable=list(CHANNELS))
+    sd = sd.transpose("step", "variable").values
+    return sd if np.isfinite(sd).any() else None
+
+
 def _rank_series(inputs: Inputs, ranks: tuple[int, ...], sample: str):
     res = _results(inputs)
     prim = primary(res)
@@ -966,10 +978,13 @@ def fig19_errors(inputs: Inputs, out_dir: Path) -> Figure:
         a = ax[i, 0]
         a.axhline(0, color="k", lw=0.7)
         rms = []
-        for r, _, t, truth, est in got:
+        for r, sel, t, truth, est in got:
             e = est[1, :, i] - truth[:, i]
             rms.append(f"rank {r} {np.sqrt(np.nanmean(e**2)):.3g}")
             a.plot(t, e, lw=0.9, color=colors.get(r), label=f"rank {r}", alpha=0.8)
+            sd = _std_series(res, sel, "S5", prim)
+            if sd is not None:  # the filter's own +-2 sigma
+                a.fill_between(t, -2 * sd[:, i], 2 * sd[:, i], color=colors.get(r), alpha=0.12)
         a.set_title(f"{_nice(ch)} RMS error ({units(ch)}): {', '.join(rms)}", fontsize=9)
         a.set_ylabel(f"{_nice(ch)} error ({units(ch)})")
         a.grid(alpha=0.3)
@@ -980,7 +995,9 @@ def fig19_errors(inputs: Inputs, out_dir: Path) -> Figure:
     cap = (
         f"Fig. 19: estimation error ({_label(prim)} estimate - truth) at ranks "
         f"{', '.join(str(g[0]) for g in got)}, {_sample_text(res, 'S5', t)}; other settings as "
-        f"{_describe(res, got[-1][1])}; physical units.{miss}" + _source(res)
+        f"{_describe(res, got[-1][1])}; physical units; shaded: the filter's own +-2 sigma "
+        f"(estimate_std), which a consistent filter's error leaves 4.6 % of the time.{miss}"
+        + _source(res)
     )
     return _save(fig, out_dir, "fig19_errors", cap)
 

@@ -674,6 +674,44 @@ def ablation(inp: Inputs) -> Table:
     )
 
 
+def uncertainty(inp: Inputs) -> Table:
+    """Each estimator's own uncertainty at the base setting: +-2 sigma coverage, NIS, NEES.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs (results with ``coverage_2sigma_overall``).
+
+    Returns
+    -------
+    Table
+    """
+    res = inp.need("results", ("coverage_2sigma_overall", "nees_mean"), "the uncertainty table")
+    ds = at(res, base(res))
+    cov = ds["coverage_2sigma_overall"]
+    rows = []
+    for e in map(str, ds["estimator"].values):
+        c = cov.sel(estimator=e)
+        if not np.isfinite(c.sel(group="all")).any():
+            continue  # no sigma (priors, smoother, low-pass, physics)
+        row = [LABELS.get(e, e)]
+        row += [float(c.sel(group=g).mean()) for g in ("displacements", "all")]
+        row += [float(ds[v].sel(estimator=e).mean()) for v in ("nis_mean", "nees_mean")]
+        rows.append(row)
+    lo, hi = res["nees_mean"].attrs.get("chi2_band_95", (np.nan, np.nan))
+    return Table(
+        "uncertainty",
+        f"Uncertainty - each estimator's own sigma at {_base_label(res)} (means over samples)",
+        ["estimator", "2 sigma coverage, 8 displacements", "16 states", "NIS/dof", "NEES/dof"],
+        rows,
+        "A consistent estimator covers 0.954 of the true values with +-2 sigma and has NIS and "
+        "NEES per degree of freedom near 1 (the 95 % band of a segment mean of independent "
+        f"steps is {lo:.3f}-{hi:.3f}; correlated steps widen it). Coverage below 0.954 with "
+        "NEES above 1: the filter believes itself more than it should. The measurement's sigma "
+        "is the known sensor noise.",
+    )
+
+
 def sensitivity_table(inp: Inputs, name: str) -> Table | None:
     """RMSE vs one setting (rank, window, alpha, threshold) with the spread across samples.
 
