@@ -213,43 +213,30 @@ def test_a_correctly_specified_kf_covers_95_percent_and_its_nees_is_chi_square()
     a, b = system(n=4, m=1, seed=3)
     q, r = 0.05 * np.eye(4), 0.2 * np.eye(4)
     x, y, u = simulate(a, b, q, r, 20_000, seed=5)
-    res = run_filters(
-        y[None],
-        u[None],
-        np.eye(4),
-        [PRESETS["kf"]],
-        FixedModel(a, b),
-        x0=np.zeros((1, 4)),
-        p0=np.eye(4)[None],
-        q0=q[None],
-        r0=r[None],
-        start=1,
-        dt=0.025,
-        truth=x[None],
-    )
-    # index j of the per-step outputs is step j (first = start - 1 = 0); skip the transient
-    err, sd = x[200:] - res.x_post[0, 200:], np.sqrt(res.p_diag[0, 200:])
-    cover = np.mean(np.abs(err) <= 2 * sd)
+
+    def kf(q_told):
+        res = run_filters(
+            y[None],
+            u[None],
+            np.eye(4),
+            [PRESETS["kf"]],
+            FixedModel(a, b),
+            x0=np.zeros((1, 4)),
+            p0=np.eye(4)[None],
+            q0=q_told[None],
+            r0=r[None],
+            start=1,
+            dt=0.025,
+            truth=x[None],
+        )
+        # index j of the per-step outputs is step j (first = start - 1); skip the transient
+        err, sd = x[200:] - res.x_post[0, 200:], np.sqrt(res.p_diag[0, 200:])
+        return np.mean(np.abs(err) <= 2 * sd), res.nees[0, 200:]
+
+    cover, nees = kf(q)
     assert abs(cover - 0.954) < 0.03, cover
-    nees = res.nees[0, 200:]
     assert abs(nees.mean() / 4 - 1) < 0.05  # chi-square with 4 degrees of freedom
     assert abs(np.mean(nees > chi2.ppf(0.95, 4)) - 0.05) < 0.01
-    # the same filter told a 10 times smaller Q is over-confident: coverage falls
-    small = run_filters(
-        y[None],
-        u[None],
-        np.eye(4),
-        [PRESETS["kf"]],
-        FixedModel(a, b),
-        x0=np.zeros((1, 4)),
-        p0=np.eye(4)[None],
-        q0=0.1 * q[None],
-        r0=r[None],
-        start=1,
-        dt=0.025,
-        truth=x[None],
-    )
-    assert (
-        np.mean(np.abs(x[200:] - small.x_post[0, 200:]) <= 2 * np.sqrt(small.p_diag[0, 200:])) < 0.9
-    )
-    assert np.nanmean(small.nees[0, 200:]) / 4 > 1.5
+    # the same filter told a 10 times smaller Q is over-confident: coverage falls, NEES rises
+    cover, nees = kf(0.1 * q)
+    assert cover < 0.9 and np.mean(nees) / 4 > 1.5

@@ -124,18 +124,26 @@ def _per_sample(ds, ids) -> list[str]:
     return [*lines, ""]
 
 
-def _changes(ids, base: EstimationConfig, source) -> list[str]:
+def _changes(ids, base: EstimationConfig, source, protocol: str) -> list[str]:
     variants = [preset("astkf"), preset("kf")]
     for k, values in CHANGES.items():
-        variants += [preset("astkf", name=f"astkf_{k}_{v:g}", **{k: v}) for v in values]
+        variants += [
+            dataclasses.replace(preset("astkf", **{k: v}), name=f"astkf_{k}_{v:g}") for v in values
+        ]
     cfg = dataclasses.replace(
-        base, filters=tuple(variants), primary="astkf", smoother=False, physics=False, naive=False
+        base,
+        protocol=protocol,
+        filters=tuple(variants),
+        primary="astkf",
+        smoother=False,
+        physics=False,
+        naive=False,
     )
     ds = _run(ids, cfg, source)
     r = ds["ratio_to_measure"]
     kf = r.sel(estimator="kf").values
     lines = [
-        "### The paper's ASTKF with one constant changed (measurement protocol)",
+        f"### The paper's ASTKF with one constant changed ({protocol} protocol)",
         "",
         "| variant | mean ratio | > 2 % worse than KF | steps at the cap | NEES/dof |",
         "|---|---|---|---|---|",
@@ -177,7 +185,8 @@ def main() -> None:
     for protocol in ("measurement", "truth"):
         lines += _diagnosis(results[protocol], protocol)
     lines += _per_sample(results["measurement"], ids)
-    lines += _changes(ids, base, source)
+    for protocol in ("measurement", "truth"):
+        lines += _changes(ids, base, source, protocol)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines))
