@@ -381,14 +381,14 @@ def _outcome(batch: Batch, cfg: EstimationConfig, res, phys, prim, starts) -> Ou
 
 
 def _uncertainty(batch: Batch, res, phys, methods, shape, names) -> np.ndarray:
-    """(S, M, T, 16) posterior standard deviations, scaled (NaN: the estimator has none).
+    """(S, M, T, 16) posterior standard deviations, scaled, float32 (NaN: none).
 
     The measurement's is the known sensor noise; the filter variants' the square root of
     diag(P_k); the naive Kalman filters' their own; priors, the smoother, the low-pass and
     the physics baselines have none here.
     """
     n = len(STATES)
-    sd = np.full(shape, np.nan)
+    sd = np.full(shape, np.nan, np.float32)  # a standard deviation needs no 16 digits
     for i, p in enumerate(batch.preps):
         noise = np.full(n, np.nan)
         noise[batch.measured] = np.sqrt(p.r_diag)

@@ -275,7 +275,8 @@ def _series(dv: dict, coords: dict, out: Outcome, cfg, ids: list[str]) -> None:
         {**SCALED, "long_name": "estimate of the state"},
     )
     if out.sd is not None:
-        sd = out.sd * np.stack([p.std for p in preps])[:, None, None, :]
+        sd = out.sd  # scaled in place to physical units: the outcome's copy is not used again
+        sd *= np.stack([p.std for p in preps]).astype(np.float32)[:, None, None, :]
         if cfg.keep_series is not True:
             sd[hide] = np.nan
         dv["estimate_std"] = (

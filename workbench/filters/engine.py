@@ -385,10 +385,10 @@ class _Recorder:
     """Allocates and fills the per-step outputs of :func:`run_filters`."""
 
     def __init__(
-        self, bsz, t_len, first, n_full, cov_runs, model_runs, model_steps, truth=None
+        self, bsz, t_len, first, n_full, cov_runs, model_runs, model_steps, truth=None, rows=None
     ) -> None:
         tl = t_len - first
-        self.truth = truth  # (B, T, n_t) per run, or None
+        self.truth, self.rows = truth, rows  # (S, T, n_t) per record (or None), run -> record
         self.first, self.cov_runs, self.model_runs = first, cov_runs, model_runs
         self.model_steps = np.asarray(model_steps, int)
         self.x_post = np.full((bsz, tl, n_full), np.nan)
@@ -415,7 +415,7 @@ class _Recorder:
             self.x_post[:, j] = _lift(u, x)
             self.p_diag[:, j] = np.einsum("bnr,brs,bns->bn", u, p, u)
         if self.truth is not None and u is None:
-            self.nees[:, j] = nees(self.truth[:, k], x, p)
+            self.nees[:, j] = nees(self.truth[self.rows, k], x, p)
 
     def step(self, k: int, out: StepOutput, bank: FilterBank, model: ModelStep) -> None:
         j = k - self.first
@@ -578,7 +578,8 @@ def run_filters(
                 np.nonzero(mask(store_cov))[0],
                 np.nonzero(mask(store_models))[0],
                 np.zeros(0, int) if model_steps is None else model_steps,
-                None if truth is None else np.asarray(truth, float)[rows],
+                None if truth is None else np.asarray(truth, float),
+                rows,
             )
             rec.posterior(start - 1, bank.x, bank.P, step.U if step.T is None else None)
         out = bank.step(step, u[rows, k - 1], y[rows, k], u[rows, k])
