@@ -269,3 +269,13 @@ def test_uncertainty_is_stored_and_the_measurement_band_covers_95_percent(s5):
     assert np.isfinite(nees.sel(estimator=["kf", "stf", "sage_husa", "astkf"])).all()
     lo, hi = s5["nees_mean"].attrs["chi2_band_95"]
     assert lo < 1 < hi
+    # the per-step series behind the means
+    for name in ("nis", "nees"):
+        series = s5[name].sel(sample="S5")
+        assert series.dims == ("estimator", "step") and series.sizes["step"] == 1600
+        np.testing.assert_allclose(
+            float(series.sel(estimator="astkf").mean()),
+            float(s5[f"{name}_mean"].sel(sample="S5", estimator="astkf")),
+            rtol=1e-5,
+        )
+        assert np.isnan(series.sel(estimator="kinematic_kf")).all()

@@ -73,7 +73,14 @@ def test_report_builds_from_the_stored_sweep(built):
     for f in meta["figures"]:
         assert f"figures/{f}.png" in md
     # the analyses' figures are all there; so is the rank sensitivity
-    for f in ("fig05_wind", "fig07_dmd_dlc1", "fig09_singular_values", "fig10_AB", "sens_rank"):
+    for f in (
+        "fig05_wind",
+        "fig07_dmd_dlc1",
+        "fig09_singular_values",
+        "fig10_AB",
+        "sens_rank",
+        "consistency",
+    ):
         assert f in meta["figures"], f
     assert any(s["item"] == "Optuna study" for s in meta["skipped"])  # no study given
 

@@ -274,6 +274,7 @@ def _series(dv: dict, coords: dict, out: Outcome, cfg, ids: list[str]) -> None:
         est,
         {**SCALED, "long_name": "estimate of the state"},
     )
+    _consistency_series(dv, out, steps, hide if cfg.keep_series is not True else None)
     if out.sd is not None:
         sd = out.sd  # scaled in place to physical units: the outcome's copy is not used again
         sd *= np.stack([p.std for p in preps]).astype(np.float32)[:, None, None, :]
@@ -287,6 +288,24 @@ def _series(dv: dict, coords: dict, out: Outcome, cfg, ids: list[str]) -> None:
                 "long_name": "posterior standard deviation of the estimate, physical units "
                 "(the estimator's own; NaN where it has none)",
             },
+        )
+
+
+def _consistency_series(dv: dict, out: Outcome, steps: int, hide) -> None:
+    """NIS and NEES per degree of freedom at every segment step, per filter variant."""
+    res, b = out.res, out.batch
+    for name, per_dof, what in (
+        ("nis", res.nis / np.maximum(res.n_obs, 1), "NIS per measured row"),
+        ("nees", res.nees / len(STATES), "NEES per state (the truth is used for scoring only)"),
+    ):
+        a = np.full((len(b.preps), len(out.methods), steps), np.nan, np.float32)
+        a[b.sample, 2 + b.variant] = per_dof
+        if hide is not None:
+            a[hide] = np.nan
+        dv[name] = (
+            ("sample", "estimator", "step"),
+            a,
+            {"units": "1", "long_name": f"{what} at each step (1 on average if consistent)"},
         )
 
 

@@ -516,6 +516,8 @@ def _document(inp: Inputs, out: Path, title, say) -> tuple[Document, list[dict]]
         doc.add(by_name["ablation"])
     doc.h(3, "Uncertainty: does each estimator know how wrong it is?")
     _add(doc, skipped, "uncertainty", lambda: T.uncertainty(inp))
+    if "consistency" in by_name:
+        doc.add(by_name["consistency"])
     doc.h(3, "Identification protocol: truth vs measurement vs estimate")
     _add(doc, skipped, "protocol comparison", lambda: T.protocols(inp))
     if "protocols" in by_name:

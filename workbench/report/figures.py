@@ -1607,7 +1607,78 @@ def study_plots(inputs: Inputs, out_dir: Path) -> list[Figure]:
 
 # --------------------------------------------------------------------------- all of them
 
+
 #: (name, function) of every figure, in the report's order.
+def _trailing_mean(v: np.ndarray, win: int) -> np.ndarray:
+    """Mean of the last ``win`` finite values at each step (fewer at the start)."""
+    ok = np.isfinite(v)
+    c = np.concatenate([[0.0], np.cumsum(np.where(ok, v, 0.0))])
+    n = np.concatenate([[0], np.cumsum(ok)])
+    lo = np.maximum(np.arange(1, v.size + 1) - win, 0)
+    cnt = n[1:] - n[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(cnt > 0, (c[1:] - c[lo]) / cnt, np.nan)
+
+
+def consistency(inputs: Inputs, out_dir: Path) -> Figure:
+    """NIS and NEES per degree of freedom over time for each filter variant (one sample).
+
+    Parameters
+    ----------
+    inputs : Inputs
+        The report inputs (results with the ``nis`` and ``nees`` series).
+    out_dir : Path
+        Where the PNG goes.
+
+    Returns
+    -------
+    Figure
+    """
+    from workbench.estimate.diagnostics import chi2_band
+
+    res = _results(inputs)
+    _need(res, "nis", "nees", "time")
+    ds = _at(res, base(res))
+    kept = [str(s) for s in np.atleast_1d(ds["sample"].values)]
+    kept = (
+        [s for s in kept if np.isfinite(ds["nees"].sel(sample=s)).any()]
+        if "sample" in ds.dims
+        else kept
+    )
+    if not kept:
+        raise _Skip(
+            f"no sample has NEES series at {_describe(res, base(res))}: run `{PAPER_COMMAND}`."
+        )
+    sample = "S5" if "S5" in kept else kept[0]
+    one = ds.sel(sample=sample) if "sample" in ds.dims else ds
+    variants = [e for e in ("kf", "stf", "sage_husa", "astkf") if e in one["estimator"].values]
+    t = one["time"].values
+    win = 40  # 1 s at 40 Hz
+    fig, ax = _new(2, 1, (9, 6.2), sharex=True)
+    q = int(np.isfinite(one["estimate"].sel(estimator="measure")).any("step").sum())
+    for a, name, dof in ((ax[0, 0], "nis", q), (ax[1, 0], "nees", 16)):
+        for e in variants:
+            v = one[name].sel(estimator=e).values.astype(float)
+            m = _trailing_mean(v, win)
+            a.plot(t, m, lw=1.0, color=_COLORS.get(e), label=_label(e))
+        lo, hi = chi2_band(win * dof)
+        a.axhspan(lo, hi, color="0.85", zorder=0, label="95 % band, consistent filter")
+        a.set_yscale("log")
+        a.set_ylabel(f"{name.upper()} per dof, 1 s mean")
+        a.grid(alpha=0.3, which="both")
+    ax[-1, 0].set(xlabel="time (s)", xlim=(t[0], t[-1]))
+    _legend_top(fig, ax[0, 0])
+    cap = (
+        f"Consistency over time, {sample} at {_describe(res, base(res))}: trailing 1 s means of "
+        "the normalised innovation squared (top, per measured row) and of the normalised "
+        "estimation error squared (bottom, per state; the truth is used for scoring only) of "
+        "each filter variant; grey: the 95 % band of a 1 s mean for a consistent filter "
+        "(independent steps). NIS near 1 with NEES far above 1 is a filter whose P is too "
+        "small in a way its innovations do not reveal (docs/astkf_diagnosis.md)." + _source(res)
+    )
+    return _save(fig, out_dir, "consistency", cap)
+
+
 FIGURES: list[tuple[str, Callable[[Inputs, Path], Figure]]] = [
     ("fig05_wind", fig05_wind),
     ("fig06_responses", fig06_responses),
@@ -1629,6 +1700,7 @@ FIGURES: list[tuple[str, Callable[[Inputs, Path], Figure]]] = [
     ("sens_alpha", sens_alpha),
     ("sens_threshold", sens_threshold),
     ("ablation", ablation),
+    ("consistency", consistency),
     ("protocols", protocols),
     ("forecast_skill", forecast_skill),
     ("natural_periods", natural_periods),
