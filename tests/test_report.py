@@ -65,9 +65,15 @@ def test_report_builds_from_the_stored_sweep(built):
     ids = re.findall(r' id="([^"]+)"', html)
     assert len(ids) == len(set(ids)) > 10  # anchors are unique (the contents links work)
     meta = json.loads((out / "report.json").read_text())
-    assert {"table1", "table3", "table4", "claims", "ablation", "uncertainty"} <= set(
-        meta["tables"]
-    )
+    assert {
+        "table1",
+        "table3",
+        "table4",
+        "claims",
+        "ablation",
+        "uncertainty",
+        "filter_diagnosis",
+    } <= set(meta["tables"])
     assert meta["inputs"]["results"].endswith("results.nc")
     md = (out / "index.md").read_text()
     for f in meta["figures"]:

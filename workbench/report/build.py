@@ -514,6 +514,7 @@ def _document(inp: Inputs, out: Path, title, say) -> tuple[Document, list[dict]]
     _add(doc, skipped, "ablation", lambda: T.ablation(inp))
     if "ablation" in by_name:
         doc.add(by_name["ablation"])
+    _add(doc, skipped, "filter diagnosis", lambda: T.filter_diagnosis(inp))
     doc.h(3, "Uncertainty: does each estimator know how wrong it is?")
     _add(doc, skipped, "uncertainty", lambda: T.uncertainty(inp))
     if "consistency" in by_name:

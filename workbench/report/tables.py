@@ -674,6 +674,50 @@ def ablation(inp: Inputs) -> Table:
     )
 
 
+def filter_diagnosis(inp: Inputs) -> Table:
+    """What each filter variant's adaptation did at the base setting (means over samples).
+
+    Parameters
+    ----------
+    inp : Inputs
+        Report inputs (results with the filter diagnostics).
+
+    Returns
+    -------
+    Table
+    """
+    names = ("lambda_mean", "lambda_capped_count", "psd_q_count", "psd_r_count", "nis_mean")
+    res = inp.need("results", (*names, "nees_mean"), "the filter diagnosis")
+    ds = at(res, base(res))
+    rows = []
+    for e in ("kf", "stf", "sage_husa", "astkf"):
+        if e not in [str(v) for v in ds["estimator"].values]:
+            continue
+        row = [LABELS.get(e, e), float(ds["ratio_to_measure"].sel(estimator=e).mean())]
+        row += [float(ds[n].sel(estimator=e).mean()) for n in (*names, "nees_mean")]
+        rows.append(row)
+    return Table(
+        "filter_diagnosis",
+        f"Filter diagnosis - the adaptation at {_base_label(res)} (means over samples)",
+        [
+            "variant",
+            "Kalman/Measure",
+            "mean lambda",
+            "steps at the lambda cap",
+            "Q PSD floor fired",
+            "R PSD floor fired",
+            "NIS/dof",
+            "NEES/dof",
+        ],
+        rows,
+        "Counts are over every filtered step of a sample (history and segment). The fading "
+        "factor lambda inflates the prior covariance; the PSD floor repairs a Sage-Husa Q (or R) "
+        "that went indefinite. A consistent filter has NIS and NEES per degree of freedom near "
+        "1; NIS near 1 with NEES far above it is a P too small in a way the innovations cannot "
+        "reveal (docs/astkf_diagnosis.md).",
+    )
+
+
 def uncertainty(inp: Inputs) -> Table:
     """Each estimator's own uncertainty at the base setting: +-2 sigma coverage, NIS, NEES.
 
