@@ -135,3 +135,10 @@ def test_blas_threads_are_held_for_the_job_and_a_bad_setting_is_one_sentence(tmp
     )
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert "WORKBENCH_BLAS_THREADS must be a whole number of threads, got 'two'." in p.stderr
+
+
+def test_the_offline_protocol_runs_from_the_command_line_with_a_partial_layout(tmp_path):
+    layout = "sensors.layout=[PtfmSurge,PtfmSway,PtfmHeave,PtfmRoll,PtfmPitch,PtfmYaw,RotSpeed]"
+    p = run(["protocol=offline", layout, "case.segment_s=10", "save=false"], tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "offline protocol" in p.stdout and "TTDspFA" in p.stdout

@@ -279,3 +279,36 @@ def test_uncertainty_is_stored_and_the_measurement_band_covers_95_percent(s5):
             rtol=1e-5,
         )
         assert np.isnan(series.sel(estimator="kinematic_kf")).all()
+
+
+def test_the_offline_protocol_trains_before_the_stretch_and_runs_with_few_sensors():
+    from workbench.data import load_sample
+    from workbench.data.prepared import prepare
+    from workbench.errors import DataError
+    from workbench.estimate.core import _training_stretch
+
+    layout = ("PtfmSurge", "PtfmHeave", "PtfmPitch", "PtfmSway", "PtfmRoll", "PtfmYaw", "RotSpeed")
+    cfg = EstimationConfig(protocol="offline", keep_series=False, physics=False, segment_s=10.0)
+    ds = estimate("S5", cfg, sensors=SensorModel(layout=layout))
+    assert ds.attrs["protocol"] == "offline" and "commissioning" in ds.attrs["protocol_note"]
+    assert (ds["refresh_count"].sel(sample="S5", estimator=["kf", "astkf"]) == 0).all()
+    rmse = ds["rmse"].sel(sample="S5", estimator="kf")
+    # every state estimated; the unmeasured tower-top displacement better than its mean
+    assert np.all(np.isfinite(rmse.values)) and float(rmse.sel(variable="TTDspFA")) < 1.0
+    assert np.isfinite(ds["ratio_to_measure"].sel(sample="S5", estimator="kf"))
+    # the training stretch is the record just before the filtered stretch, nothing after it
+    full = load_sample("S5", span="record")
+    p = prepare("S5", history_s=cfg.history_s, segment_s=10.0, record=full)
+    x, u = _training_stretch(full, p, cfg)
+    assert x.shape == (24_000, 16) and u.shape[0] == 24_000
+    t0 = float(p.ds["time"].values[0])
+    i_s = int(np.searchsorted(full["time"].values, t0 - 0.5 * 0.025))
+    np.testing.assert_allclose(x[-1], p.scaler.transform(full_state(full)[i_s - 1]), rtol=1e-12)
+    with pytest.raises(DataError, match="needs 1700 s of record before the stretch"):
+        estimate("S5", dataclasses.replace(cfg, offline_train_s=1700.0))
+
+
+def full_state(ds):
+    from workbench.data.schema import state_matrix
+
+    return state_matrix(ds, "truth")

@@ -191,7 +191,9 @@ def estimation_config_from_cfg(cfg: DictConfig, samples: list[str] | None = None
         p=num(cfg, "model.p", int, optional=True),
         refresh=str(m.refresh),
         every_n=num(cfg, "model.every_n", int),
-        source=str(cfg.protocol.identify_on),
+        source="truth"
+        if str(cfg.protocol.identify_on) == "offline"
+        else str(cfg.protocol.identify_on),
         iv_lags=int(m.get("iv_lags", 2)),
         tlsq_rank=num(cfg, "model.tlsq_rank", int, optional=True),
         kinematic=bool(m.get("kinematic", False)),
@@ -230,6 +232,7 @@ def estimation_config_from_cfg(cfg: DictConfig, samples: list[str] | None = None
         q0_scale=num(cfg, "filter.q0_scale", float, optional=True) or 1.0,
         r0_scale=num(cfg, "filter.r0_scale", float, optional=True) or 1.0,
         keep_series=series_from_cfg(cfg, samples) if samples is not None else True,
+        offline_train_s=num(cfg, "protocol.train_s", float, optional=True) or 600.0,
         **_baseline(cfg),
     )
 

@@ -9,6 +9,11 @@ Protocols (what the windows are identified from):
   the filter starts.
 * ``truth``: the clean simulation states — the paper's apparent protocol; optimistic, and
   labelled so on every output.
+* ``offline``: a digital twin commissioned with full instrumentation and deployed with fewer
+  sensors. One fixed (A, B) per sample is identified (the configured method and rank) on the
+  clean states of the ``offline_train_s`` seconds of record just before the filtered stretch,
+  then the filter runs on the target with the sensor layout given (partial layouts allowed);
+  the model is never refreshed. Causal: the training data precede everything filtered.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from workbench.filters import PRESETS, FilterSettings
 from workbench.models.source import RefreshPolicy
 from workbench.models.windowed import WindowConfig
 
-PROTOCOLS = ("measurement", "estimate", "truth")
+PROTOCOLS = ("measurement", "estimate", "truth", "offline")
 #: The naive baselines' parameters (positive numbers).
 NAIVE_KNOBS = ("naive_kinematic_q", "naive_random_walk_q", "naive_lowpass_hz")
 PHYSICS = ("causal", "oracle", "none")
@@ -45,8 +50,11 @@ class EstimationConfig:
     primary : str
         Name of the variant reported as "Kalman" (one of ``filters``); the RTS smoother and
         the forecast skill are the primary's.
-    protocol : {"measurement", "estimate", "truth"}
+    protocol : {"measurement", "estimate", "truth", "offline"}
         Identification source (module docstring).
+    offline_train_s : float
+        Seconds of clean record before the stretch that the ``offline`` protocol identifies its
+        fixed model on.
     smoother : bool
         Add the RTS smoother of the primary filter (``rts``; offline: it uses future
         measurements), on the primary's own models and covariances.
@@ -124,6 +132,7 @@ class EstimationConfig:
     physics_input_uncertainty: float = 0.1
     physics_warmup_s: float = 300.0
     physics_bias_std: float = 0.005
+    offline_train_s: float = 600.0
     naive: bool = True
     naive_kinematic_q: float = 1.0
     naive_random_walk_q: float = 0.16
@@ -160,8 +169,14 @@ class EstimationConfig:
             raise ConfigError(
                 f"the primary filter {self.primary!r} is not among the variants {names}."
             )
-        if self.window.source != self.protocol:
-            object.__setattr__(self, "window", replace(self.window, source=self.protocol))
+        source = "truth" if self.protocol == "offline" else self.protocol  # clean training data
+        if self.window.source != source:
+            object.__setattr__(self, "window", replace(self.window, source=source))
+        if self.protocol == "offline" and not self.offline_train_s > self.window.length * DT:
+            raise ConfigError(
+                f"offline_train_s must be longer than one window ({self.window.length * DT:g} s), "
+                f"got {self.offline_train_s}."
+            )
         need = (
             self.window.length * DT
             + max(f.calibration_s for f in self.filters)

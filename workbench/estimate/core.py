@@ -17,6 +17,7 @@ analysis segment only.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +25,8 @@ import xarray as xr
 
 from workbench.baselines.naive import NAIVE, naive_estimates
 from workbench.data import DT, STATES, BuiltinSource, OpenFASTSource, SensorModel, get_sample
-from workbench.data.prepared import Prepared, embed, fill_gaps, prepare
+from workbench.data.prepared import Prepared, embed, fill_gaps, lagged, prepare
+from workbench.data.schema import input_matrix, state_matrix
 from workbench.errors import ConfigError, DataError
 from workbench.estimate.config import EstimationConfig
 from workbench.estimate.diagnostics import diagnostics, forecast_errors, frequencies
@@ -34,7 +36,7 @@ from workbench.estimate.scores import coverage, score
 from workbench.filters import rts_smooth, run_filters
 from workbench.filters.astkf import project_psd
 from workbench.filters.init import residual_q0
-from workbench.models.source import ModelSource
+from workbench.models.source import FixedModel, ModelSource
 from workbench.models.windowed_source import OnlineWindowedSource, WindowedSource, fit_window
 
 #: Baseline columns beside the filters, in result order (those computed for every sample).
@@ -58,7 +60,11 @@ class Batch:
     start, seg_start : int
         First step with a prior; first step of the analysis segment.
     id_data, inputs : numpy.ndarray
-        (S, T, 16 d) identification data and (S, T, m) model inputs.
+        (S, T, 16 d) identification data and (S, T, m) model inputs (under the offline
+        protocol ``id_data`` holds the zero-filled measurements and is not identified from).
+    train : list of (numpy.ndarray, numpy.ndarray), optional
+        Offline protocol: per sample the scaled clean states (T_train, 16 d) and inputs
+        (T_train, m) of the training stretch.
     """
 
     preps: list[Prepared]
@@ -70,6 +76,7 @@ class Batch:
     seg_start: int
     id_data: np.ndarray
     inputs: np.ndarray
+    train: list | None = None
 
 
 def estimate(
@@ -186,7 +193,7 @@ def _sample_ids(samples, cfg: EstimationConfig, sensors: SensorModel) -> list[st
         raise ConfigError(
             f"the {cfg.protocol} protocol identifies a {len(STATES)}-state model "
             "from measurements, which needs every state measured; use "
-            "protocol=truth with a partial sensor layout."
+            "protocol=offline (or the optimistic protocol=truth) with a partial sensor layout."
         )
     return [get_sample(s).sample for s in ids]
 
@@ -218,7 +225,7 @@ def prepare_batch(ids, cfg, source, sensors, say, physics=None) -> tuple[Batch, 
     physics = physics if physics is not None else PhysicsColumns()
     from workbench.data import load_sample
 
-    preps, phys = [], []
+    preps, phys, train = [], [], []
     for i, s in enumerate(ids):
         say(f"preparing {s} ({i + 1}/{len(ids)})")
         full = load_sample(s, source=source, sensors=sensors, span="record")
@@ -231,6 +238,8 @@ def prepare_batch(ids, cfg, source, sensors, say, physics=None) -> tuple[Batch, 
             record=full,
         )
         preps.append(p)
+        if cfg.protocol == "offline":
+            train.append(_training_stretch(full, p, cfg))
         cols = physics.columns(s, source, sensors, p, cfg, full)
         if cfg.naive:
             cols.update(naive_columns(p, sensors, cfg))
@@ -242,7 +251,7 @@ def prepare_batch(ids, cfg, source, sensors, say, physics=None) -> tuple[Batch, 
     n_f, d = len(cfg.filters), cfg.window.delays
     measured = np.array([s in sensors.measured for s in STATES])
     h = np.eye(len(STATES))[measured]
-    ident = [p.xs if cfg.protocol == "truth" else fill_gaps(p.ys) for p in preps]
+    ident = [_identification_data(p, cfg.protocol) for p in preps]
     inputs = np.stack([p.us for p in preps])
     batch = Batch(
         preps=preps,
@@ -254,8 +263,35 @@ def prepare_batch(ids, cfg, source, sensors, say, physics=None) -> tuple[Batch, 
         seg_start=int(np.argmax(preps[0].seg)),
         id_data=np.stack([embed(z, d) for z in ident]),
         inputs=inputs if cfg.window.control else np.zeros_like(inputs),
+        train=[(embed(x, d), u if cfg.window.control else 0 * u) for x, u in train] or None,
     )
     return batch, phys
+
+
+def _identification_data(p: Prepared, protocol: str) -> np.ndarray:
+    """What the windows are identified from (module docstring of :mod:`.config`)."""
+    if protocol == "truth":
+        return p.xs
+    if protocol == "offline":  # shape only: the model comes from the training stretch
+        return np.where(np.isfinite(p.ys), p.ys, 0.0)
+    return fill_gaps(p.ys)
+
+
+def _training_stretch(full: xr.Dataset, p: Prepared, cfg: EstimationConfig) -> tuple:
+    """Scaled clean states and inputs of the ``offline_train_s`` before the stretch."""
+    t_len = int(round(cfg.offline_train_s / DT))
+    i_s = int(np.searchsorted(full["time"].values, p.ds["time"].values[0] - 0.5 * DT))
+    if i_s < t_len:
+        raise DataError(
+            f"the offline protocol needs {cfg.offline_train_s:g} s of record before the "
+            f"stretch of {p.sample}; the record has {i_s * DT:g} s (lower offline_train_s)."
+        )
+    part = full.isel(time=slice(i_s - t_len, i_s))
+    x = p.scaler.transform(state_matrix(part, "truth"))
+    u = input_matrix(part)
+    ok = p.input_std > 1e-12 * np.maximum(1.0, np.abs(p.input_mean))
+    us = (u - p.input_mean) / np.where(ok, p.input_std, 1.0)  # the stretch's input scaling
+    return x, lagged(us, cfg.window.input_lags)
 
 
 def _model_source(batch: Batch, cfg: EstimationConfig) -> ModelSource:
@@ -263,6 +299,8 @@ def _model_source(batch: Batch, cfg: EstimationConfig) -> ModelSource:
     rows = batch.sample
     r_diag = np.stack([_full_noise(p.r_diag, batch) for p in batch.preps])
     scale = np.stack([p.std for p in batch.preps])
+    if cfg.protocol == "offline":
+        return _offline_model(batch, cfg)
     if cfg.protocol != "estimate":
         return WindowedSource(
             batch.id_data,
@@ -292,6 +330,19 @@ def _model_source(batch: Batch, cfg: EstimationConfig) -> ModelSource:
     )
 
 
+def _offline_model(batch: Batch, cfg: EstimationConfig) -> FixedModel:
+    """One (A, B) per sample from its whole training stretch, for every run of the sample."""
+    models = [_offline_fit(x, u, cfg)[0] for x, u in batch.train]
+    a = np.stack([m["A"] for m in models])[batch.sample]
+    return FixedModel(a, np.stack([m["B"] for m in models])[batch.sample])
+
+
+def _offline_fit(x: np.ndarray, u: np.ndarray, cfg: EstimationConfig) -> tuple[dict, int]:
+    """The configured identification over one long window (T_train snapshots)."""
+    window = dataclasses.replace(cfg.window, length=x.shape[0])
+    return fit_window(x.T, u[:-1].T, window, DT)
+
+
 def _full_noise(r_diag: np.ndarray, batch: Batch) -> np.ndarray:
     """(16 d,) sensor noise variance per model channel (0 where unmeasured)."""
     rn = np.zeros(len(STATES))
@@ -309,7 +360,12 @@ def _initial(batch: Batch, cfg: EstimationConfig, src) -> tuple:
     for s, p in enumerate(batch.preps):
         x, u = batch.id_data[s, k - big_l : k].T, batch.inputs[s, k - big_l : k - 1].T
         rn = _full_noise(p.r_diag, batch)
-        first[s] = fit_window(x, u, cfg.window, DT, r_diag=rn, scale=np.tile(p.std, n_x // 16))[0]
+        if cfg.protocol == "offline":  # the fixed model and its residual on the training data
+            x, u = batch.train[s][0].T, batch.train[s][1][:-1].T
+            first[s] = _offline_fit(batch.train[s][0], batch.train[s][1], cfg)[0]
+        else:
+            sc = np.tile(p.std, n_x // 16)
+            first[s] = fit_window(x, u, cfg.window, DT, r_diag=rn, scale=sc)[0]
         noisy = cfg.q0_noise_correction and cfg.protocol == "measurement"
         q_s = residual_q0(x, u, first[s]["A"], first[s]["B"], rn if noisy else None)
         pd = np.ones(len(STATES))

@@ -318,11 +318,13 @@ def _attrs(out: Outcome, cfg) -> dict:
         "protocol": cfg.protocol,
         "protocol_note": OPTIMISTIC
         if cfg.protocol == "truth"
-        else (
-            "causal: identified on the noisy measurements"
-            if cfg.protocol == "measurement"
-            else "causal: identified on the filter's own posteriors"
-        ),
+        else {
+            "measurement": "causal: identified on the noisy measurements",
+            "estimate": "causal: identified on the filter's own posteriors",
+            "offline": f"causal: one fixed model identified on the clean states of the "
+            f"{cfg.offline_train_s:g} s of record before the filtered stretch (commissioning "
+            "with full instrumentation), then deployed with the given sensor layout",
+        }[cfg.protocol],
         "primary_filter": cfg.primary,
         "rank": cfg.window.rank,
         "window": cfg.window.length,
