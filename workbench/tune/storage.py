@@ -107,7 +107,8 @@ def open_rdb(url: str, attempts: int = 8):
     Optuna creates the tables and stamps the schema version on first use; two processes doing
     that together make the slower one fail (a unique constraint or "table already exists").
     That race is retried with a short random backoff; SQLite connections wait up to 30 s for
-    a lock held by another process instead of failing at once.
+    a lock held by another process instead of failing at once, and every SQLite transaction
+    takes the write lock when it begins (:func:`_immediate_transactions`).
 
     Parameters
     ----------
@@ -123,13 +124,38 @@ def open_rdb(url: str, attempts: int = 8):
     kwargs = {"connect_args": {"timeout": 30}} if url.startswith("sqlite") else {}
     for i in range(attempts):
         try:
-            return optuna.storages.RDBStorage(url, engine_kwargs=kwargs)
+            storage = optuna.storages.RDBStorage(url, engine_kwargs=kwargs)
+            if url.startswith("sqlite"):
+                _immediate_transactions(storage.engine)
+            return storage
         except Exception as exc:
             if i == attempts - 1 or not _creation_race(exc):
                 raise
             log.info("another process is creating the study storage: trying again")
             time.sleep(0.05 * 2**i * (1 + random.random()))
     raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _immediate_transactions(engine) -> None:
+    """Make each SQLite transaction ``BEGIN IMMEDIATE`` (SQLAlchemy's pysqlite recipe).
+
+    Optuna takes an enqueued (waiting) trial by reading that it waits and then marking it
+    running, in one transaction. SQLite's default deferred transactions let two processes both
+    read "waiting" before either writes, so both ran the same trial and the second could not
+    record it ("Cannot tell a COMPLETE trial"; optuna issues 4002, 4621). With the write lock
+    taken at BEGIN, the second process sees the trial running and takes another.
+    """
+    from sqlalchemy import event
+
+    @event.listens_for(engine, "connect")
+    def _no_implicit_begin(dbapi_connection, _record) -> None:
+        dbapi_connection.isolation_level = None  # SQLAlchemy's BEGIN below is the only one
+
+    @event.listens_for(engine, "begin")
+    def _begin_immediate(conn) -> None:
+        conn.exec_driver_sql("BEGIN IMMEDIATE")
+
+    engine.dispose()  # connections made before the listeners: closed, reopened with them
 
 
 def _creation_race(exc: BaseException) -> bool:
