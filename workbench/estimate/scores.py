@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from workbench.baselines.naive import NAIVE
 from workbench.data import STATES
 from workbench.data.schema import DISPLACEMENTS
 from workbench.metrics import error_share, overall_rmse, rmse
@@ -199,6 +200,8 @@ def diverged_estimates(
         o = overall[:, 1:, g]  # the raw measurement (estimator 0) is the reference, not judged
         bad = ~np.isfinite(o) | (o > ref[:, None])
         for s_, m in zip(*np.nonzero(bad), strict=True):
+            if methods[m + 1] in NAIVE and not np.isfinite(o[s_, m]):
+                continue  # NaN by design on channels with no sensor (baselines.naive), not lost
             out.append(
                 {
                     "sample": ids[s_],
