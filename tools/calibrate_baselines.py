@@ -20,7 +20,7 @@ import numpy as np
 
 from workbench.baselines.naive import kinematic_kf, lowpass, random_walk_kf
 from workbench.data import OpenFASTSource, SensorModel, sample_ids, shared_records
-from workbench.data.prepared import prepare
+from workbench.data.prepared import full_noise, prepare
 from workbench.data.schema import DISPLACEMENTS, DT, STATES
 from workbench.metrics import overall_rmse
 
@@ -33,8 +33,7 @@ DISP = [STATES.index(s) for s in DISPLACEMENTS]
 
 
 def _run(name: str, p, value: float) -> np.ndarray:
-    r = np.ones(len(STATES))
-    r[np.array([s in SensorModel().measured for s in STATES])] = p.r_diag
+    r = full_noise(p.r_diag, np.array([s in SensorModel().measured for s in STATES]), fill=1.0)
     if name == "kinematic_kf":
         return kinematic_kf(p.ys, r, p.mean, p.std, DT, value)[0]
     if name == "random_walk_kf":

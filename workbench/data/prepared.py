@@ -122,7 +122,7 @@ def prepare(
     measured = np.array([s in sensors.measured for s in STATES])
     scaler = _state_scaler(sample, x[seg], y[seg], measured)
     um, ustd = u[seg].mean(axis=0), u[seg].std(axis=0)
-    us = (u - um) / np.where(ustd > 1e-12 * np.maximum(1.0, np.abs(um)), ustd, 1.0)
+    us = scale_inputs(u, um, ustd)
     noise = np.array([ds[f"{s}_meas"].attrs["noise_std"] for s in sensors.measured])
     return Prepared(
         sample=sample,
@@ -136,6 +136,44 @@ def prepare(
         input_mean=np.array([ds[v].values[seg].mean() for v in INPUTS]),
         input_std=np.array([ds[v].values[seg].std() for v in INPUTS]),
     )
+
+
+def scale_inputs(u: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
+    """Inputs z-scored by the segment's statistics (a constant input only centred).
+
+    Parameters
+    ----------
+    u : numpy.ndarray
+        (T, m) physical inputs.
+    mean, std : numpy.ndarray
+        (m,) their segment mean and standard deviation.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    return (u - mean) / np.where(std > 1e-12 * np.maximum(1.0, np.abs(mean)), std, 1.0)
+
+
+def full_noise(r_diag: np.ndarray, measured: np.ndarray, fill: float = 0.0) -> np.ndarray:
+    """(16,) scaled sensor-noise variance per state: ``r_diag`` where measured, ``fill`` elsewhere.
+
+    Parameters
+    ----------
+    r_diag : numpy.ndarray
+        (q,) noise variances of the measured states (``Prepared.r_diag``).
+    measured : numpy.ndarray
+        (16,) bool.
+    fill : float
+        Value for the unmeasured states.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    out = np.full(len(STATES), float(fill))
+    out[np.asarray(measured, bool)] = r_diag
+    return out
 
 
 def _stretch(full: xr.Dataset, history_s: float, segment_s: float) -> xr.Dataset:

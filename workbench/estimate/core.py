@@ -25,7 +25,15 @@ import xarray as xr
 
 from workbench.baselines.naive import NAIVE, naive_estimates
 from workbench.data import DT, STATES, BuiltinSource, OpenFASTSource, SensorModel, get_sample
-from workbench.data.prepared import Prepared, embed, fill_gaps, lagged, prepare
+from workbench.data.prepared import (
+    Prepared,
+    embed,
+    fill_gaps,
+    full_noise,
+    lagged,
+    prepare,
+    scale_inputs,
+)
 from workbench.data.schema import input_matrix, state_matrix
 from workbench.errors import ConfigError, DataError
 from workbench.estimate.config import EstimationConfig
@@ -289,8 +297,7 @@ def _training_stretch(full: xr.Dataset, p: Prepared, cfg: EstimationConfig) -> t
     part = full.isel(time=slice(i_s - t_len, i_s))
     x = p.scaler.transform(state_matrix(part, "truth"))
     u = input_matrix(part)
-    ok = p.input_std > 1e-12 * np.maximum(1.0, np.abs(p.input_mean))
-    us = (u - p.input_mean) / np.where(ok, p.input_std, 1.0)  # the stretch's input scaling
+    us = scale_inputs(u, p.input_mean, p.input_std)  # the stretch's own input scaling
     return x, lagged(us, cfg.window.input_lags)
 
 
@@ -345,9 +352,7 @@ def _offline_fit(x: np.ndarray, u: np.ndarray, cfg: EstimationConfig) -> tuple[d
 
 def _full_noise(r_diag: np.ndarray, batch: Batch) -> np.ndarray:
     """(16 d,) sensor noise variance per model channel (0 where unmeasured)."""
-    rn = np.zeros(len(STATES))
-    rn[batch.measured] = r_diag
-    return np.tile(rn, batch.id_data.shape[2] // len(STATES))
+    return np.tile(full_noise(r_diag, batch.measured), batch.id_data.shape[2] // len(STATES))
 
 
 def _initial(batch: Batch, cfg: EstimationConfig, src) -> tuple:
@@ -446,9 +451,7 @@ def _uncertainty(batch: Batch, res, phys, methods, shape, names) -> np.ndarray:
     n = len(STATES)
     sd = np.full(shape, np.nan, np.float32)  # a standard deviation needs no 16 digits
     for i, p in enumerate(batch.preps):
-        noise = np.full(n, np.nan)
-        noise[batch.measured] = np.sqrt(p.r_diag)
-        sd[i, 0] = noise
+        sd[i, 0] = np.sqrt(full_noise(p.r_diag, batch.measured, fill=np.nan))
     sd[batch.sample, 2 + batch.variant] = np.sqrt(res.p_diag[..., :n])
     for c in methods:
         if phys and all(f"{c}:var" in p for p in phys):
@@ -477,8 +480,7 @@ def naive_columns(prep, sensors, cfg: EstimationConfig) -> dict[str, np.ndarray]
         Name -> (T_seg, 16) scaled estimates; the two Kalman filters' posterior variances
         as ``"<name>:var"``.
     """
-    r = np.ones(len(STATES))
-    r[np.array([s in sensors.measured for s in STATES])] = prep.r_diag
+    r = full_noise(prep.r_diag, np.array([s in sensors.measured for s in STATES]), fill=1.0)
     est, var = naive_estimates(prep.ys, r, prep.mean, prep.std, DT, cfg.naive_settings)
     out = {k: v[prep.seg] for k, v in est.items()}
     out.update({f"{k}:var": v[prep.seg] for k, v in var.items()})
