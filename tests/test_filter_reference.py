@@ -41,6 +41,9 @@ VARIANTS = [
     preset("sage_husa", adapt_r=True, weight="classical", q_form="consistent"),
     preset("sage_husa", adapt_r=True, psd_estimators=True, weight="classical"),
     preset("astkf", adapt_r=True, eps=1e-2),  # its own eigenvalue floor in a batch of 1e-6
+    PRESETS["adaptive"],
+    preset("adaptive", scale_r=False),
+    preset("adaptive", scale_prior=float("inf"), scale_min=0.05, scale_alpha=0.05),
 ]
 CAPPED = VARIANTS.index(preset("stf", lambda_max=1.2))
 

@@ -213,7 +213,11 @@ def estimation_config_from_cfg(cfg: DictConfig, samples: list[str] | None = None
         "average_s",
         "calibration_s",
     )
+    scales = ("scale_alpha", "scale_min", "scale_max", "scale_prior")  # the adaptive filter
     shared = {k: num(cfg, f"filter.{k}", float) for k in floats}
+    shared.update({k: num(cfg, f"filter.{k}", float) for k in scales if k in f})
+    if "scale_r" in f:
+        shared["scale_r"] = num(cfg, "filter.scale_r", bool)
     shared.update({k: f[k] for k in ("weight", "q_form")})
     shared.update({k: num(cfg, f"filter.{k}", bool) for k in ("adapt_r", "psd_estimators")})
     names = [str(v) for v in f.variants]

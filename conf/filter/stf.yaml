@@ -19,6 +19,12 @@ threshold_k: 3.0    # refresh threshold = mean + k std of the calibration foreca
 horizon_s: 1.0
 average_s: 2.0
 calibration_s: 10.0
+# the adaptive filter (noise scales by recursive maximum likelihood; workbench.filters.scales)
+scale_alpha: 0.0025 # step weight: memory 1/alpha = 400 steps (10 s)
+scale_min: 1.0      # s_q, s_r never below the nominal Q_0 (residuals) and R_0 (sensor noise)
+scale_max: 50.0
+scale_prior: 0.3    # std of the Gaussian prior on log s_q, log s_r (.inf: plain ML)
+scale_r: true       # estimate s_r as well as s_q
 smoother: true      # add the RTS smoother of the primary filter (offline: uses future data)
 coordinates: full   # full (16 x 16, A = U^ A~ U^T) | reduced (z = U^T x, carried over at refreshes)
 q0_scale: 1.0       # multiplier of the initial Q (residual covariance of the first model)

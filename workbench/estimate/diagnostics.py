@@ -20,6 +20,8 @@ DIAGNOSTICS = (
     "psd_q_count",
     "psd_r_count",
     "lambda_capped_count",
+    "q_scale_mean",
+    "r_scale_mean",
 )
 
 
@@ -113,6 +115,9 @@ def diagnostics(res, batch, n_methods: int, offset: int) -> dict[str, np.ndarray
     out["psd_q_count"][s, m] = res.counters["psd_q"]
     out["psd_r_count"][s, m] = res.counters["psd_r"]
     out["lambda_capped_count"][s, m] = res.counters["lambda_capped"]
+    if res.q_scale is not None:  # the adaptive filter's noise scales s_q, s_r (else 1)
+        out["q_scale_mean"][s, m] = res.q_scale.mean(axis=1)
+        out["r_scale_mean"][s, m] = res.r_scale.mean(axis=1)
     return out
 
 

@@ -33,6 +33,7 @@ from scipy.linalg.lapack import dposv
 
 from workbench.errors import ConfigError
 from workbench.filters.astkf import fading_factor, project_psd, sage_husa_weight
+from workbench.filters.scales import scoring_step
 from workbench.filters.settings import FilterSettings
 from workbench.models.source import ModelSource, ModelStep, RefreshPolicy
 
@@ -106,6 +107,11 @@ class FilterBank:
         self.first = True
         self.k_upd = np.zeros(bsz)
         self.counters = {k: np.zeros(bsz, int) for k in ("psd_q", "psd_r", "lambda_capped")}
+        # the adaptive filter's noise scales: Q = s_q Q_b, R = s_r R_0 (workbench.filters.scales)
+        self.q_scale, self.r_scale = np.ones(bsz), np.ones(bsz)
+        self.Qb, self.R0 = self.Q.copy(), self.R.copy()
+        self.theta, self.info = np.zeros((bsz, 2)), np.zeros((bsz, 2, 2))
+        self.dx, self.dP = np.zeros((bsz, 2, n)), np.zeros((bsz, 2, n, n))
 
     def _params(self, settings) -> None:
         """Per-run switches and constants as arrays."""
@@ -117,10 +123,15 @@ class FilterBank:
         self.consistent = np.array([s.q_form == "consistent" for s in settings])
         self.psd_est = col("psd_estimators").astype(bool)
         self.eps = col("eps").astype(float)  # per run: the floor of the PSD projection
+        self.ns, self.ns_r = col("noise_scales").astype(bool), col("scale_r").astype(bool)
+        self.ns_alpha = col("scale_alpha").astype(float)
+        self.ns_lo, self.ns_hi = np.log(col("scale_min")), np.log(col("scale_max"))
+        self.ns_idx = np.nonzero(self.ns)[0]
+        self.ns_prec = 1.0 / col("scale_prior").astype(float) ** 2  # 0 for an infinite prior
         # which parts any run uses (plain bools: tested at every step)
         self.any = {
             k: bool(getattr(self, k).any())
-            for k in ("fade", "aq", "ar", "classical", "consistent", "psd_est")
+            for k in ("fade", "aq", "ar", "classical", "consistent", "psd_est", "ns")
         }
         self.all_q = bool(self.aq.all())
         self.r_pre, self.r_post = self.ar & ~self.psd_est, self.ar & self.psd_est
@@ -158,6 +169,10 @@ class FilterBank:
             self.x = (t_k @ self.x[:, :, None])[..., 0]
             self.P = t_k @ self.P @ t_k.transpose(0, 2, 1)
             self.Q = t_k @ self.Q @ t_k.transpose(0, 2, 1)
+            if self.any["ns"]:  # the adaptive filter's base Q and sensitivities follow
+                self.Qb = t_k @ self.Qb @ t_k.transpose(0, 2, 1)
+                self.dx = (t_k[:, None] @ self.dx[..., None])[..., 0]
+                self.dP = t_k[:, None] @ self.dP @ t_k.transpose(0, 2, 1)[:, None]
             a_eff = a @ t_k
         # 1 prior
         xp = (a @ self.x[:, :, None] + model.B @ u_prev[:, :, None])[..., 0]
@@ -181,6 +196,9 @@ class FilterBank:
         # 9 Sage-Husa Q
         if self.any["aq"]:
             self._adapt_q(kg, pm, apa, w)
+        # the adaptive filter's noise scales (Q_k, R_k for the next step)
+        if self.any["ns"]:
+            self._adapt_scales(inn, a, pm)
         self.first = False
         self.k_upd += 1
         return StepOutput(xp, pm, a_eff, hb, lam, nis, inn.n_obs)
@@ -258,6 +276,8 @@ class FilterBank:
         p = ikh @ pm @ ikh.transpose(0, 2, 1) + gain @ r_eff @ kt
         self.P = 0.5 * (p + p.transpose(0, 2, 1))
         nis = (inn.gamma * sol[:, :, n]).sum(axis=1)  # g^T S^-1 g over the observed rows
+        if self.any["ns"]:
+            self._upd = (s_mat, gain)
         return kg, np.where(inn.n_obs > 0, nis, np.nan)
 
     def _adapt_q(self, kg, pm, apa, w) -> None:
@@ -272,6 +292,57 @@ class FilterBank:
         q_new, bad = project_psd((1.0 - w) * self.Q + w * term, self.eps)
         self.counters["psd_q"] += bad & self.aq
         self.Q = q_new if self.all_q else np.where(self.aq[:, None, None], q_new, self.Q)
+
+    def _adapt_scales(self, inn: _Innovation, a: np.ndarray, pm: np.ndarray) -> None:
+        """Recursive ML of s_q, s_r (:mod:`workbench.filters.scales`) on the adaptive runs.
+
+        Carries the sensitivities dx_i, dP_i of the filter to theta = (log s_q, log s_r)
+        through this step, forms the score and information of l_k, takes one Fisher-scoring
+        step and puts Q_k = s_q Q_b, R_k = s_r R_0 in force for the next step.
+        """
+        i = self.ns_idx
+        s_mat, gain = self._upd
+        b, n = i.size, self.n
+        am = np.broadcast_to(a, (self.x.shape[0], n, n))[i][:, None]
+        hm = np.broadcast_to(self._eye_n, (b, n, n)) if inn.plain else inn.hm[i]
+        h2, h2t = hm[:, None], hm.transpose(0, 2, 1)[:, None]
+        r_m = self.R[i] if inn.obs is None else np.where(inn.both[i], self.R[i], 0.0)
+        si = np.linalg.inv(s_mat[i])
+        k, g = gain[i], inn.gamma[i]
+        # prior sensitivities: dP^-_q gains Q, dS_r gains R
+        dxp = (am @ self.dx[i][..., None])[..., 0]
+        dpp = am @ self.dP[i] @ am.transpose(0, 1, 3, 2)
+        dpp[:, 0] += self.Q[i]
+        ds = h2 @ dpp @ h2t
+        ds[:, 1] += r_m
+        dg = -(h2 @ dxp[..., None])[..., 0]
+        dk = (dpp @ h2t - k[:, None] @ ds) @ si[:, None]
+        # score and expected information of l_k
+        sg = (si @ g[:, :, None])[..., 0]
+        sids = si[:, None] @ ds
+        score = -0.5 * np.einsum("bijj->bi", sids)
+        score += 0.5 * np.einsum("bq,biqr,br->bi", sg, ds, sg) - np.einsum("bq,biq->bi", sg, dg)
+        fisher = 0.5 * np.einsum("bijk,blkj->bil", sids, sids)
+        fisher += np.einsum("biq,bqr,bjr->bij", dg, si, dg)
+        prec = (self.ns_alpha * self.ns_prec)[i]  # the prior on theta, spread over the memory
+        score -= prec[:, None] * self.theta[i]
+        fisher += prec[:, None, None] * np.eye(2)
+        fixed_r = ~self.ns_r[i]
+        score[fixed_r, 1] = 0.0
+        fisher[fixed_r, 0, 1] = fisher[fixed_r, 1, 0] = 0.0
+        fisher[fixed_r, 1, 1] = 1.0
+        # posterior sensitivities
+        self.dx[i] = dxp + (dk @ g[:, None, :, None])[..., 0] + (k[:, None] @ dg[..., None])[..., 0]
+        dpn = (self._eye_n - k @ hm)[:, None] @ dpp - dk @ h2 @ pm[i][:, None]
+        self.dP[i] = 0.5 * (dpn + dpn.transpose(0, 1, 3, 2))
+        theta, self.info[i] = scoring_step(
+            self.theta[i], self.info[i], score, fisher, self.ns_alpha[i], self.first
+        )
+        self.theta[i] = np.clip(theta, self.ns_lo[i, None], self.ns_hi[i, None])
+        self.theta[i[fixed_r], 1] = 0.0
+        self.q_scale[i], self.r_scale[i] = np.exp(self.theta[i, 0]), np.exp(self.theta[i, 1])
+        self.Q[i] = self.q_scale[i, None, None] * self.Qb[i]
+        self.R[i] = self.r_scale[i, None, None] * self.R0[i]
 
 
 class _Innovation:
@@ -337,6 +408,9 @@ class FilterResult:
         reduced coordinates (P there is singular in the full state).
     refreshed : numpy.ndarray
         (B, T') bool, a new model took over at this step.
+    q_scale, r_scale : numpy.ndarray
+        (B, T') noise scales s_q, s_r in force after the step (1 except for the adaptive
+        filter, :mod:`workbench.filters.scales`).
     forecast_error, threshold : numpy.ndarray
         (B, T') trailing forecast error and (B,) threshold of the threshold policy (NaN if
         unused).
@@ -365,6 +439,8 @@ class FilterResult:
     forecast_error: np.ndarray
     threshold: np.ndarray
     counters: dict
+    q_scale: np.ndarray | None = None
+    r_scale: np.ndarray | None = None
     cov_runs: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     P_post: np.ndarray | None = None
     P_prior: np.ndarray | None = None
@@ -399,6 +475,7 @@ class _Recorder:
         self.p_diag = np.full((bsz, tl, n_full), np.nan)
         self.nees = np.full((bsz, tl), np.nan)
         self.refreshed = np.zeros((bsz, tl), bool)
+        self.q_scale, self.r_scale = np.ones((bsz, tl)), np.ones((bsz, tl))
         self.ferr = np.full((bsz, tl), np.nan)
         self.cov: dict[str, np.ndarray] = {}
         self.models: dict[str, np.ndarray] = {}
@@ -425,6 +502,7 @@ class _Recorder:
         self.x_prior[:, j] = out.x_prior if model.U is None else _lift(model.U, out.x_prior)
         self.lam[:, j], self.nis[:, j], self.n_obs[:, j] = out.lam, out.nis, out.n_obs
         self.refreshed[:, j] = model.refreshed
+        self.q_scale[:, j], self.r_scale[:, j] = bank.q_scale, bank.r_scale
         c = self.cov_runs
         if c.size:
             self._keep(j, P_post=bank.P[c], P_prior=out.P_prior[c], A_used=out.A_eff[c])
@@ -608,6 +686,8 @@ def _result(rec: _Recorder, bank: FilterBank, tracker) -> FilterResult:
         forecast_error=rec.ferr,
         threshold=tracker.threshold,
         counters=bank.counters,
+        q_scale=rec.q_scale,
+        r_scale=rec.r_scale,
         cov_runs=rec.cov_runs,
         P_post=c.get("P_post"),
         P_prior=c.get("P_prior"),

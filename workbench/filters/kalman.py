@@ -162,6 +162,11 @@ class AdaptiveKalmanFilter:
         self.K, self.y, self.S = np.zeros((n, q)), np.zeros(q), np.eye(q)
         self.lam, self.nis, self.k = 1.0, np.nan, 0
         self.counters = {"psd_q": 0, "psd_r": 0, "lambda_capped": 0}
+        # the adaptive filter: Q = s_q Q_b, R = s_r R_0, theta = (log s_q, log s_r), and the
+        # sensitivities of x and P to theta (workbench.filters.scales)
+        self.Qb, self.R0 = self.Q.copy(), self.R.copy()
+        self.theta, self.info = np.zeros(2), np.zeros((2, 2))
+        self.dx, self.dP = np.zeros((2, n)), np.zeros((2, n, n))
 
     def set_model(
         self,
@@ -210,6 +215,8 @@ class AdaptiveKalmanFilter:
         if self._T is not None:  # basis change before the prior
             T, self._T = self._T, None
             self.x, self.P, self.Q = T @ self.x, T @ self.P @ T.T, T @ self.Q @ T.T
+            self.Qb = T @ self.Qb @ T.T
+            self.dx, self.dP = self.dx @ T.T, T @ self.dP @ T.T
         self.x_prior = self.A @ self.x if u is None else self.A @ self.x + self.B @ u
         self.APA = self.A @ self.P @ self.A.T  # lambda_k scales it in update()
         self.P_prior = self.APA + self.Q  # Eq. (19); lambda_k = 1 until update()
@@ -262,6 +269,9 @@ class AdaptiveKalmanFilter:
         # 9 Sage–Husa Q_k (Eq. (23))
         if s.adapt_q:
             self._update_q(w, np.outer(Kg, Kg), P, P_prior)
+        # the adaptive filter's noise scales (Q_k, R_k for the next step)
+        if s.noise_scales:
+            self._update_scales(gamma, H, K, S, R, P_prior)
         self.nis = float(gamma @ X[:, -1]) if gamma.size else np.nan  # g^T S^-1 g
         self.x, self.P, self.P_prior = x, P, P_prior
         self.K, self.y, self.S, self.obs, self.lam = K, gamma, S, obs, lam
@@ -315,3 +325,47 @@ class AdaptiveKalmanFilter:
             Q_hat = KggK + P - (P_prior - self.Q)
         self.Q, changed = floor_eigenvalues((1.0 - w) * self.Q + w * Q_hat, s.eps)
         self.counters["psd_q"] += int(changed)
+
+    def _update_scales(self, g, H, K, S, R, P_prior) -> None:
+        """Recursive ML of s_q and s_r: sensitivities, score, information, one scoring step.
+
+        See :mod:`workbench.filters.scales` for the equations; H, S, R and g are on the
+        observed rows.
+        """
+        s, n = self.settings, self.x.shape[0]
+        Si = np.linalg.inv(S)
+        dxp = self.dx @ self.A.T  # dx^-_i = A dx_i
+        dpp = self.A @ self.dP @ self.A.T
+        dpp[0] += self.Q  # dQ/dlog s_q = Q
+        dS = H @ dpp @ H.T
+        dS[1] += R  # dR/dlog s_r = R
+        dg = -dxp @ H.T
+        dK = (dpp @ H.T - K @ dS) @ Si
+        Sig = Si @ g
+        score = np.array(
+            [-0.5 * np.trace(Si @ dS[i]) + 0.5 * Sig @ dS[i] @ Sig - Sig @ dg[i] for i in (0, 1)]
+        )
+        F = np.array(
+            [
+                [0.5 * np.trace(Si @ dS[i] @ Si @ dS[j]) + dg[i] @ Si @ dg[j] for j in (0, 1)]
+                for i in (0, 1)
+            ]
+        )
+        prec = s.scale_alpha / s.scale_prior**2  # the prior on theta, spread over the memory
+        score -= prec * self.theta
+        F += prec * np.eye(2)
+        if not s.scale_r:  # s_r stays 1
+            score[1], F[0, 1], F[1, 0], F[1, 1] = 0.0, 0.0, 0.0, 1.0
+        for i in (0, 1):  # posterior sensitivities
+            self.dx[i] = dxp[i] + dK[i] @ g + K @ dg[i]
+            dp = (np.eye(n) - K @ H) @ dpp[i] - dK[i] @ H @ P_prior
+            self.dP[i] = 0.5 * (dp + dp.T)
+        a = s.scale_alpha
+        self.info = F.copy() if self.k == 0 else self.info + a * (F - self.info)
+        ridge = 1e-6 * max(np.trace(self.info), 1e-300)
+        self.theta = self.theta + a * np.linalg.solve(self.info + ridge * np.eye(2), score)
+        self.theta = np.clip(self.theta, np.log(s.scale_min), np.log(s.scale_max))
+        if not s.scale_r:
+            self.theta[1] = 0.0
+        self.Q = np.exp(self.theta[0]) * self.Qb
+        self.R = np.exp(self.theta[1]) * self.R0

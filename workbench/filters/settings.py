@@ -43,6 +43,19 @@ class FilterSettings:
         R^ = e e^T + H P H^T with the post-fit residual e (Akhlaghi et al. 2017).
     eps : float
         Relative eigenvalue floor of the PSD projection.
+    noise_scales : bool
+        Recursive maximum likelihood of two noise scales, Q_k = s_q Q_0 and R_k = s_r R_0
+        (the ``adaptive`` preset; :mod:`workbench.filters.scales`). Excludes ``fading``,
+        ``adapt_q`` and ``adapt_r``.
+    scale_r : bool
+        Estimate s_r as well (else R stays R_0 and only s_q moves).
+    scale_alpha : float
+        Step weight of the recursive scoring, in (0, 1) (memory 1/alpha steps).
+    scale_min, scale_max : float
+        Bounds of s_q and s_r.
+    scale_prior : float
+        Standard deviation of the Gaussian prior on log s_q and log s_r around 0 (penalised
+        likelihood; ``inf``: plain maximum likelihood).
     threshold_k : float
         Threshold = mean + k std of the calibration forecast errors.
     horizon_s, average_s, calibration_s : float
@@ -61,6 +74,12 @@ class FilterSettings:
     q_form: str = "paper"
     psd_estimators: bool = False
     eps: float = 1e-6
+    noise_scales: bool = False
+    scale_r: bool = True
+    scale_alpha: float = 0.0025
+    scale_min: float = 1.0
+    scale_max: float = 50.0
+    scale_prior: float = 0.3
     threshold_k: float = 3.0
     horizon_s: float = 1.0
     average_s: float = 2.0
@@ -79,6 +98,17 @@ class FilterSettings:
             raise ConfigError(f"weight must be 'constant' or 'classical', got {self.weight!r}.")
         if self.q_form not in ("paper", "consistent"):
             raise ConfigError(f"q_form must be 'paper' or 'consistent', got {self.q_form!r}.")
+        if self.noise_scales and (self.fading or self.adapt_q or self.adapt_r):
+            raise ConfigError(
+                "noise_scales (the adaptive filter) replaces the fading factor and the "
+                "Sage-Husa adaptation: set fading, adapt_q and adapt_r to false."
+            )
+        if not (0 < self.scale_alpha < 1 and 0 < self.scale_min <= 1 <= self.scale_max):
+            raise ConfigError(
+                "scale_alpha must be in (0, 1) and scale_min <= 1 <= scale_max (positive)."
+            )
+        if not (self.scale_prior > 0):
+            raise ConfigError(f"scale_prior must be positive, got {self.scale_prior!r}.")
         if not (self.eps > 0):
             raise ConfigError(f"eps must be positive, got {self.eps!r}.")
         if not (
@@ -96,17 +126,19 @@ class FilterSettings:
         return asdict(self)
 
 
-#: The four ablations of the paper's filter as presets of one implementation.
+#: The four ablations of the paper's filter and the covariance-matching ``adaptive`` filter as
+#: presets of one implementation.
 PRESETS: dict[str, FilterSettings] = {
     "kf": FilterSettings(name="kf", fading=False, adapt_q=False),
     "stf": FilterSettings(name="stf", fading=True, adapt_q=False),
     "sage_husa": FilterSettings(name="sage_husa", fading=False, adapt_q=True),
     "astkf": FilterSettings(name="astkf", fading=True, adapt_q=True),
+    "adaptive": FilterSettings(name="adaptive", fading=False, adapt_q=False, noise_scales=True),
 }
 
 
 def preset(name: str, **overrides) -> FilterSettings:
-    """A named preset (``kf``, ``stf``, ``sage_husa``, ``astkf``) with overrides.
+    """A named preset (``kf``, ``stf``, ``sage_husa``, ``astkf``, ``adaptive``) with overrides.
 
     Parameters
     ----------
