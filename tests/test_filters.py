@@ -199,7 +199,11 @@ def test_rts_smoother_equals_filterpy():
 
 
 def test_presets_and_bad_settings():
-    assert set(PRESETS) == {"kf", "stf", "sage_husa", "astkf"}
+    assert set(PRESETS) == {"kf", "stf", "sage_husa", "astkf", "adaptive"}
+    with pytest.raises(ConfigError, match="replaces the fading factor"):
+        preset("adaptive", fading=True)
+    with pytest.raises(ConfigError, match="scale_min <= 1 <= scale_max"):
+        preset("adaptive", scale_min=2.0)
     assert preset("astkf", alpha=0.02).alpha == 0.02
     with pytest.raises(ConfigError, match="alpha must be in"):
         FilterSettings(alpha=2.0)

@@ -23,7 +23,9 @@ def stream(est: Estimator, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np
     return np.array([o[0] for o in out]), np.array([o[1] for o in out])
 
 
-@pytest.mark.parametrize("refresh,name", [("every", "astkf"), ("threshold", "sage_husa")])
+@pytest.mark.parametrize(
+    "refresh,name", [("every", "astkf"), ("threshold", "sage_husa"), ("every", "adaptive")]
+)
 def test_streaming_equals_the_batch_path(refresh, name):
     window = WindowConfig(refresh=refresh)
     cfg = EstimationConfig(

@@ -32,9 +32,9 @@ from workbench.estimate import EstimationConfig, estimate
 from workbench.filters.settings import preset
 from workbench.reference import paper
 
-ESTIMATORS = ("astkf", "sage_husa", "stf", "kf", "rts", "physics_kf", "kinematic_kf")
-ESTIMATORS += ("random_walk_kf", "lowpass")
-VARIANTS = ("kf", "stf", "sage_husa", "astkf")
+ESTIMATORS = ("adaptive", "astkf", "sage_husa", "stf", "kf", "rts", "physics_kf")
+ESTIMATORS += ("kinematic_kf", "random_walk_kf", "lowpass")
+VARIANTS = ("kf", "stf", "sage_husa", "astkf", "adaptive")
 #: One ASTKF constant changed at a time (the paper's: rho 0.95, beta 1, lambda_max 10, a 0.05).
 CHANGES = {
     "rho": (0.8, 0.99),
@@ -61,18 +61,22 @@ def _summary(ds, ids, protocol: str) -> list[str]:
         f"### {protocol} protocol",
         "",
         "| estimator | mean | min | max | beats the paper | beats the kinematic KF | "
-        "> 2 % worse than KF |",
-        "|---|---|---|---|---|---|---|",
+        "> 2 % worse than KF | worst / KF |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for e in ESTIMATORS:
         v = r.sel(estimator=e).values
-        worse = "" if e not in VARIANTS else f"{int(np.sum(v > 1.02 * kf))}/{len(ids)}"
+        worse = (
+            "| |"
+            if e not in VARIANTS
+            else (f"{int(np.sum(v > 1.02 * kf))}/{len(ids)} | {np.max(v / kf):.3f} |")
+        )
         lines.append(
             f"| {e} | {np.nanmean(v):.3f} | {np.nanmin(v):.3f} | {np.nanmax(v):.3f} | "
             f"{int(np.sum(v < paper_ratio))}/{len(ids)} | {int(np.sum(v < kin))}/{len(ids)} | "
-            f"{worse} |"
+            f"{worse}"
         )
-    lines.append(f"| paper (Table 3) | {paper_ratio.mean():.3f} | | | | | |")
+    lines.append(f"| paper (Table 3) | {paper_ratio.mean():.3f} | | | | | | |")
     return [*lines, ""]
 
 
@@ -81,8 +85,8 @@ def _diagnosis(ds, protocol: str) -> list[str]:
         f"### Filter diagnostics, {protocol} protocol (means over the samples)",
         "",
         "| variant | ratio | lambda mean | lambda max | steps at the cap | PSD floor Q | "
-        "PSD floor R | NIS/dof | NEES/dof | 2 sigma coverage |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "PSD floor R | NIS/dof | NEES/dof | 2 sigma coverage | s_q | s_r |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for e in VARIANTS:
         sel = {"estimator": e}
@@ -94,7 +98,8 @@ def _diagnosis(ds, protocol: str) -> list[str]:
         lines.append(
             f"| {e} | {m('ratio_to_measure'):.3f} | {m('lambda_mean'):.2f} | "
             f"{m('lambda_max'):.1f} | {m('lambda_capped_count'):.0f} | {m('psd_q_count'):.0f} | "
-            f"{m('psd_r_count'):.0f} | {m('nis_mean'):.2f} | {m('nees_mean'):.1f} | {cov:.3f} |"
+            f"{m('psd_r_count'):.0f} | {m('nis_mean'):.2f} | {m('nees_mean'):.1f} | {cov:.3f} | "
+            f"{m('q_scale_mean'):.2f} | {m('r_scale_mean'):.2f} |"
         )
     lo, hi = ds["nees_mean"].attrs.get("chi2_band_95", (np.nan, np.nan))
     lines += [
@@ -107,9 +112,28 @@ def _diagnosis(ds, protocol: str) -> list[str]:
     return lines
 
 
+def _adaptive_by_dlc(results, ids) -> list[str]:
+    """The adaptive filter over the plain KF on the same model, per DLC and protocol."""
+    lines = [
+        "### The adaptive filter over the plain KF, per DLC (mean and worst of the samples)",
+        "",
+        "| DLC | measurement: mean | worst | truth: mean | worst |",
+        "|---|---|---|---|---|",
+    ]
+    dlc = np.array([str(v) for v in results["measurement"]["dlc"].sel(sample=ids).values])
+    ratio = {}
+    for protocol, ds in results.items():
+        r = ds["ratio_to_measure"].sel(sample=ids)
+        ratio[protocol] = r.sel(estimator="adaptive").values / r.sel(estimator="kf").values
+    for d in dict.fromkeys(dlc):
+        m, t = ratio["measurement"][dlc == d], ratio["truth"][dlc == d]
+        lines.append(f"| {d} | {m.mean():.3f} | {m.max():.3f} | {t.mean():.3f} | {t.max():.3f} |")
+    return [*lines, ""]
+
+
 def _per_sample(ds, ids) -> list[str]:
     t3 = paper()["table3"]["rows"]
-    cols = ("astkf", "kf", "rts", "physics_kf", "kinematic_kf")
+    cols = ("adaptive", "astkf", "kf", "rts", "physics_kf", "kinematic_kf")
     lines = [
         "### Per sample, measurement protocol (Kalman/Measure)",
         "",
@@ -169,6 +193,7 @@ def main() -> None:
     source = OpenFASTSource(Path(args.dir))
     ids = args.samples.split(",") if args.samples else sample_ids()
     base = EstimationConfig(keep_series=False)
+    base = dataclasses.replace(base, filters=(*base.filters, preset("adaptive")))
     lines = [
         "# Accuracy and filter diagnosis on the OpenFAST records",
         "",
@@ -182,6 +207,7 @@ def main() -> None:
     for protocol in ("measurement", "truth"):
         results[protocol] = _run(ids, dataclasses.replace(base, protocol=protocol), source)
         lines += _summary(results[protocol], ids, protocol)
+    lines += _adaptive_by_dlc(results, ids)
     for protocol in ("measurement", "truth"):
         lines += _diagnosis(results[protocol], protocol)
     lines += _per_sample(results["measurement"], ids)

@@ -106,6 +106,9 @@ class AdaptiveKalmanFilter:
         Updates done.
     counters : dict of int
         Safeguard counts: ``psd_q``, ``psd_r`` (projections), ``lambda_capped``.
+    theta, score : numpy.ndarray
+        The adaptive filter's (log s_q, log s_r) and the last step's score dl_k/dtheta
+        (``noise_scales``; :mod:`workbench.filters.scales`).
 
     Notes
     -----
@@ -167,6 +170,7 @@ class AdaptiveKalmanFilter:
         self.Qb, self.R0 = self.Q.copy(), self.R.copy()
         self.theta, self.info = np.zeros(2), np.zeros((2, 2))
         self.dx, self.dP = np.zeros((2, n)), np.zeros((2, n, n))
+        self.score = np.zeros(2)
 
     def set_model(
         self,
@@ -351,6 +355,7 @@ class AdaptiveKalmanFilter:
                 for i in (0, 1)
             ]
         )
+        self.score = score.copy()  # dl_k/dtheta of this step (before the prior)
         prec = s.scale_alpha / s.scale_prior**2  # the prior on theta, spread over the memory
         score -= prec * self.theta
         F += prec * np.eye(2)
