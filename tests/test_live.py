@@ -56,6 +56,10 @@ def test_streaming_equals_the_batch_path(refresh, name):
     assert np.all(std[p.seg] > 0) and np.all(std[p.seg] < 1.0)  # below the prior P0 = 1
     if refresh == "threshold":
         assert 0 < int(ds["refresh_count"].sel(sample="S5", estimator=name)) < p.seg.sum()
+    if name == "adaptive":  # the noise scales moved, within their bounds
+        sq = float(ds["q_scale_mean"].sel(sample="S5", estimator=name))
+        sr = float(ds["r_scale_mean"].sel(sample="S5", estimator=name))
+        assert 1.0 <= min(sq, sr) and max(sq, sr) <= 50.0 and max(sq, sr) > 1.0
 
 
 def test_physical_units_and_a_causal_warm_up_scaler():

@@ -97,7 +97,7 @@ SWEEPS = {
     "matrix": [[f"case.samples={d}"] for d in DLCS],
     "ablation": [
         sorted([f"protocol={p}", f"case.samples={d}"])
-        for p in ("measurement", "truth")
+        for p in ("measurement", "truth", "offline")
         for d in DLCS
     ],
 }
@@ -346,3 +346,11 @@ def test_analysis_jobs_are_written_beside_the_combined_results(tmp_path):
     job = next(d for d in job_dirs(sweep_dir) if "job=analysis" in d.name)
     shown = wb(["show", str(job)], exp, module="workbench.runs")
     assert shown.returncode == 0 and "paper analyses (DLC1, DLC2)" in shown.stdout, shown.stderr
+
+
+def test_the_adaptive_filter_is_set_from_conf():
+    cfg = estimation_config_from_cfg(composed(["filter=adaptive", "filter.scale_prior=0.5"]))
+    assert cfg.primary == "adaptive" and [f.name for f in cfg.filters] == ["kf", "adaptive"]
+    ad = cfg.filters[1]
+    assert ad.noise_scales and not (ad.fading or ad.adapt_q or ad.adapt_r)
+    assert (ad.scale_prior, ad.scale_min, ad.scale_alpha, ad.scale_r) == (0.5, 1.0, 0.0025, True)

@@ -54,6 +54,7 @@ _COLORS = {
     "stf": "tab:purple",
     "sage_husa": "tab:brown",
     "astkf": "tab:red",
+    "adaptive": "darkgoldenrod",
     "rts": "tab:green",
     "physics_kf": "tab:cyan",
     "physics_oracle": "tab:gray",

@@ -39,6 +39,7 @@ LABELS = {
     "stf": "STF",
     "sage_husa": "Sage-Husa",
     "astkf": "ASTKF",
+    "adaptive": "adaptive (ML noise scales)",
     "rts": "RTS (smoother)",
     "physics_kf": "physics KF",
     "physics_oracle": "physics oracle (not causal)",
