@@ -47,7 +47,8 @@ def assert_same_result(ours: xr.Dataset, ref: xr.Dataset) -> None:
 
 
 @pytest.mark.parametrize(
-    "name,refresh,history_s", [("astkf", "every", 3.0), ("kf", "threshold", 15.0)]
+    "name,refresh,history_s",
+    [("astkf", "every", 3.0), ("kf", "threshold", 15.0), ("adaptive", "every", 3.0)],
 )
 def test_a_replay_writes_the_batch_paths_result(name, refresh, history_s):
     ref, ours, stats = batch_and_replay(name, refresh, history_s)

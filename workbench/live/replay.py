@@ -324,6 +324,7 @@ class ResultRecorder:
         self.ferr = np.full((1, tl), np.nan)
         self.p_diag = np.full((1, tl, n), np.nan)
         self.nees = np.full((1, tl), np.nan)
+        self.q_scale, self.r_scale = np.ones((1, tl)), np.ones((1, tl))
         self.truth = self.batch.preps[0].xs if self.cfg.diagnostics else None
         self.model_steps = forecast_starts(self.batch, self.cfg) + 1
         self._model_at = {int(k): i for i, k in enumerate(self.model_steps)}
@@ -353,6 +354,7 @@ class ResultRecorder:
         self.x_prior[0, j] = est.scaler.transform(info.x_prior)
         self.lam[0, j], self.nis[0, j], self.n_obs[0, j] = info.lam, info.nis, info.n_obs
         self.refreshed[0, j] = info.refreshed
+        self.q_scale[0, j], self.r_scale[0, j] = est.bank.q_scale[0], est.bank.r_scale[0]
         i = self._model_at.get(k)
         if i is not None:
             self.a_models[0, i], self.b_models[0, i] = est.model.A[0], est.model.B[0]
@@ -383,6 +385,8 @@ class ResultRecorder:
             forecast_error=self.ferr,
             threshold=np.array(est.tracker.threshold, float),
             counters={k: v.copy() for k, v in bank.counters.items()},
+            q_scale=self.q_scale,
+            r_scale=self.r_scale,
             model_runs=np.zeros(1, int) if self.cfg.diagnostics else np.zeros(0, int),
             model_steps=self.model_steps,
             A_models=self.a_models,
