@@ -770,6 +770,26 @@ def _openfast_io_version() -> str:
         return "unknown"
 
 
+def _require_channels(p: Path, cmap, index: dict, file_names: list[str]) -> None:
+    """One DataError naming every required channel the file lacks (another turbine's set)."""
+    missing = []
+    for target in _TARGETS:
+        if not (target in _REQUIRED or target in cmap.overridden):
+            continue
+        tried = cmap.candidates(target)
+        if any(n.lower() in index for n in tried):
+            continue
+        hint = next((h for h in (close_matches(n, file_names) for n in tried) if h), "")
+        missing.append(f"no channel for {target!r} (tried {', '.join(tried)}){hint}")
+    if not missing:
+        return
+    raise DataError(
+        f"the file {p} lacks {len(missing)} required channel(s): {'; '.join(missing)}; "
+        "name the file's channels with a channel_map entry (target: file channel) or add "
+        "them to the OpenFAST output list."
+    )
+
+
 def read_openfast(
     path: str | Path,
     *,
@@ -899,18 +919,12 @@ def read_openfast(
     sources: dict[str, _Source] = {}
     values: dict[str, np.ndarray] = {}
     skipped: dict[str, str] = {}
+    _require_channels(p, cmap, index, file_names)
     for target in _TARGETS:
         tried = cmap.candidates(target)
         hit = next((index[n.lower()] for n in tried if n.lower() in index), None)
         must = target in _REQUIRED or target in cmap.overridden
         if hit is None:
-            if must:
-                hint = next((h for h in (close_matches(n, file_names) for n in tried) if h), "")
-                raise DataError(
-                    f"the file {p} has no channel for {target!r} (tried "
-                    f"{', '.join(tried)}){hint}; expected one of these channels or a "
-                    f"channel_map entry naming the file's channel for {target!r}."
-                )
             continue
         name, unit = parsed[hit]
         target_unit = schema.units(target)
