@@ -105,10 +105,38 @@ def source_from_cfg(cfg: DictConfig):
             raise ConfigError("data=openfast needs data.dir=<folder with DLC1.outb, ...>.")
         cm = cfg.get("channel_map")
         cmap = OmegaConf.to_container(cm, resolve=True) if isinstance(cm, DictConfig) else cm
+        activate_catalogue(cfg)
         return OpenFASTSource(
             cfg.dir, pattern=cfg.get("pattern", "{dlc}.outb"), channel_map=cmap or None
         )
     raise ConfigError(f"unknown data source {kind!r}; expected 'builtin' or 'openfast'.")
+
+
+def activate_catalogue(data: DictConfig) -> None:
+    """Make the samples of ``data`` the active catalogue (:mod:`workbench.data.catalogue`).
+
+    The paper's matrix unless ``data=openfast`` points at a folder of your own runs.
+    """
+    from pathlib import Path
+
+    from workbench.data import catalogue as cat
+    from workbench.data.cases import activate
+
+    if data.get("source") != "openfast" or OmegaConf.is_missing(data, "dir"):
+        activate(None)
+        return
+    if data.get("cases") in (None, "") and cat.is_paper_folder(Path(str(data.dir)).expanduser()):
+        activate(None)  # DLC1..DLC8: the paper's matrix, as before
+        return
+    warm = data.get("warmup_s")
+    activate(
+        cat.folder_catalogue(
+            str(data.dir),
+            data.get("cases"),
+            warmup_s=cat.WARMUP_S if warm is None else float(warm),
+            segment_s=float(data.get("segment_s") or cat.SEGMENT_S),
+        )
+    )
 
 
 def sensors_from_cfg(cfg: DictConfig):
@@ -126,6 +154,8 @@ def samples_from_cfg(cfg: DictConfig) -> list[str]:
     """The sample ids of the ``case`` group (``samples``: an id, a DLC, ``all`` or a list)."""
     from workbench.data.cases import select_samples
 
+    if "data" in cfg:
+        activate_catalogue(cfg.data)
     sel = cfg.case.get("samples")
     if isinstance(sel, DictConfig) or sel is None:
         raise ConfigError("case.samples must be a sample id, a DLC name, 'all' or a list of them.")

@@ -10,3 +10,9 @@ channel_map: {}       # target -> file channel name (or list of names), override
                       # e.g. {Wind1VelX: RtVAvgxh, TTDspFA: YawBrTDxt, PtfmSurge_dot: []}
                       # ([] for a derivative: take it from the differentiator, not the file)
 angular_rates: euler  # PtfmRVxi/yi/zi converted exactly to Euler-angle rates; "inertial": raw
+# Your own runs (any file names, lengths and output steps; workbench.data.catalogue):
+cases: null           # case file (YAML/CSV: file, t0, t1, label[, group, description, wave,
+                      # hs, tp, wind, wind_mean]); default cases.yaml|yml|csv in dir, else one
+                      # sample per file: the last 40 s after the warm-up
+warmup_s: 60.0        # start-up transient never in a zero-config segment, s
+segment_s: 40.0       # zero-config segment length, s

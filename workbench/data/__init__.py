@@ -47,7 +47,7 @@ from workbench.data.cases import (
 from workbench.data.checks import check_frozen, flat_channels
 from workbench.data.schema import DT, INPUTS, STATES, input_matrix, state_matrix
 from workbench.data.sensors import Scaler, SensorModel, apply_sensors
-from workbench.data.sources import BuiltinSource, OpenFASTSource, default_source
+from workbench.data.sources import BuiltinSource, OpenFASTSource, default_source, open_runs
 from workbench.errors import ConfigError, DataError
 
 __all__ = [
@@ -56,6 +56,7 @@ __all__ = [
     "INPUTS",
     "LoadCase",
     "OpenFASTSource",
+    "open_runs",
     "STATES",
     "Sample",
     "Scaler",

@@ -1,4 +1,9 @@
-"""The DLC matrix of the paper (Table 1): 8 load cases x 4 segments = 32 samples.
+"""The DLC matrix of the paper (Table 1): 8 load cases x 4 segments = 32 samples; and yours.
+
+The paper's matrix is the default :class:`Catalogue`. A folder of your own OpenFAST runs
+becomes another (:func:`workbench.data.catalogue.folder_catalogue`); :func:`activate` makes it
+the one that sample ids, ``all`` and group names resolve against in this process (the paper's
+sample ids still resolve, for the paper's reference numbers).
 
 Each DLC is one 1800 s simulation (:class:`LoadCase`); each sample (:class:`Sample`) is a 40 s
 segment of it. The matrix is read from ``dlc_matrix.csv`` (a copy of the workbench spec's
@@ -147,11 +152,98 @@ class Sample:
     t_start: float
     t_end: float
     paper: dict = field(default_factory=dict, compare=False, hash=False)
+    number: int = field(default=0, compare=False)
 
     @property
     def index(self) -> int:
-        """Sample number (1..32)."""
-        return int(self.sample[1:])
+        """Sample number (1..32 in the paper's matrix; the position in your catalogue)."""
+        return self.number or int(self.sample[1:])
+
+
+@dataclass(frozen=True)
+class RunCase:
+    """The group of samples of one file of your own runs (no simulator parameters).
+
+    Parameters
+    ----------
+    dlc : str
+        Group name (the file's stem, or the case file's ``group``); plays the DLC's part.
+    description : str
+        Free text (the case file's, else the file name).
+    file : str
+        Path of the OpenFAST output file.
+    wave, wind : str
+        What the case file says about them (``"unknown"`` otherwise).
+    hs, tp, wind_mean : float
+        Optional metadata from the case file (NaN when not given).
+    duration : float
+        Record length, s.
+    """
+
+    dlc: str
+    description: str
+    file: str
+    wave: str = "unknown"
+    hs: float = math.nan
+    tp: float = math.nan
+    wind: str = "unknown"
+    wind_mean: float = math.nan
+    duration: float = math.nan
+
+    def to_dict(self) -> dict:
+        """Plain-dict form (attributes)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Catalogue:
+    """Samples and the load cases (groups) they belong to.
+
+    Parameters
+    ----------
+    name : str
+        ``"paper"`` for the paper's matrix, else the folder it describes.
+    samples : dict
+        Sample id -> :class:`Sample`, in order.
+    cases : dict
+        Group name -> :class:`LoadCase` (paper) or :class:`RunCase` (your runs).
+    """
+
+    name: str
+    samples: dict
+    cases: dict
+
+    @property
+    def is_paper(self) -> bool:
+        """The paper's 32-sample matrix."""
+        return self.name == "paper"
+
+
+_ACTIVE: list[Catalogue | None] = [None]
+
+
+def activate(catalogue: Catalogue | None) -> None:
+    """Make ``catalogue`` the one samples resolve against in this process (None: the paper's)."""
+    _ACTIVE[0] = None if catalogue is None or catalogue.is_paper else catalogue
+
+
+def active_catalogue() -> Catalogue:
+    """The catalogue samples resolve against (the paper's matrix unless one was activated)."""
+    return _ACTIVE[0] or paper_catalogue()
+
+
+@cache
+def paper_catalogue() -> Catalogue:
+    """The paper's matrix: 8 DLCs x 4 segments."""
+    return Catalogue("paper", _paper_samples(), _paper_cases())
+
+
+def _samples() -> dict[str, Sample]:
+    return active_catalogue().samples
+
+
+def _cases() -> dict:
+    return active_catalogue().cases
 
 
 @cache
@@ -165,7 +257,7 @@ def _num(s: str) -> float | None:
 
 
 @cache
-def _samples() -> dict[str, Sample]:
+def _paper_samples() -> dict[str, Sample]:
     out = {}
     for r in _rows():
         paper = {
@@ -222,7 +314,7 @@ _WIND_SEED = {
 
 
 @cache
-def _cases() -> dict[str, LoadCase]:
+def _paper_cases() -> dict[str, LoadCase]:
     out = {}
     for r in _rows():
         dlc = r["dlc"]
@@ -246,84 +338,113 @@ def _cases() -> dict[str, LoadCase]:
     return out
 
 
+def dlc_names_paper() -> list[str]:
+    """The paper's eight DLC names."""
+    return list(_paper_cases())
+
+
 def dlc_names() -> list[str]:
-    """The eight DLC names in matrix order."""
+    """The group (DLC) names of the active catalogue, in order."""
     return list(_cases())
 
 
 def sample_ids() -> list[str]:
-    """The 32 sample ids S1..S32."""
+    """The sample ids of the active catalogue (S1..S32 for the paper's)."""
     return list(_samples())
 
 
+def _lookup(key: str, table: dict):
+    if key in table:
+        return table[key]
+    folded = {k.lower(): v for k, v in table.items()}
+    return folded.get(key.lower())
+
+
 def get_sample(sample_id: str | int) -> Sample:
-    """Look up a sample by id (``"S5"``, ``"s5"`` or ``5``).
+    """Look up a sample by id (``"S5"``, ``"s5"`` or ``5``; your catalogue's labels).
 
     Raises
     ------
     DataError
-        If the id is not one of S1..S32.
+        If the id is in neither the active catalogue nor the paper's matrix.
     """
-    key = f"S{sample_id}" if isinstance(sample_id, int) else str(sample_id).strip().upper()
-    try:
-        return _samples()[key]
-    except KeyError:
-        hint = close_matches(key, _samples())
-        raise DataError(f"unknown sample {sample_id!r}; expected one of S1..S32{hint}.") from None
+    key = f"S{sample_id}" if isinstance(sample_id, int) else str(sample_id).strip()
+    for table in (_samples(), _paper_samples()):
+        smp = _lookup(key, table)
+        if smp is not None:
+            return smp
+    cat = active_catalogue()
+    hint = close_matches(key, _samples())
+    expected = "S1..S32" if cat.is_paper else _listed(_samples())
+    raise DataError(f"unknown sample {sample_id!r}; expected one of {expected}{hint}.")
 
 
-def get_case(dlc: str) -> LoadCase:
-    """Look up a load case by name (``"DLC2"``; case-insensitive).
+def get_case(dlc: str):
+    """Look up a load case (group) by name (``"DLC2"``; case-insensitive).
+
+    Returns
+    -------
+    LoadCase or RunCase
 
     Raises
     ------
     DataError
-        If the name is not one of DLC1..DLC8.
+        If the name is in neither the active catalogue nor the paper's matrix.
     """
-    key = str(dlc).strip().upper()
-    try:
-        return _cases()[key]
-    except KeyError:
-        raise DataError(
-            f"unknown DLC {dlc!r}; expected one of {', '.join(_cases())}"
-            f"{close_matches(key, _cases())}."
-        ) from None
+    key = str(dlc).strip()
+    for table in (_cases(), _paper_cases()):
+        case = _lookup(key, table)
+        if case is not None:
+            return case
+    raise DataError(
+        f"unknown DLC {dlc!r}; expected one of {', '.join(_cases())}"
+        f"{close_matches(key.upper(), _cases())}."
+    )
+
+
+def _listed(names, most: int = 8) -> str:
+    names = list(names)
+    head = ", ".join(names[:most])
+    return head + (f", ... ({len(names)} in all)" if len(names) > most else "")
 
 
 def select_samples(selection: str | int | list | tuple | None) -> list[Sample]:
-    """Resolve a selection to samples.
+    """Resolve a selection to samples of the active catalogue.
 
     Parameters
     ----------
     selection : str, int, sequence or None
-        ``None`` or ``"all"``: all 32; a DLC name (all four of its segments); a sample id; a
-        segment letter set like ``"segments:AB"``; or a list of any of these.
+        ``None`` or ``"all"``: every sample; a group (DLC) name: all its samples; a sample id;
+        a segment letter set like ``"segments:AB"`` (the paper's matrix); or a list of these.
 
     Returns
     -------
     list of Sample
-        In matrix order, without duplicates.
+        In catalogue order, without duplicates.
     """
     if selection is None or (isinstance(selection, str) and selection.lower() == "all"):
         return list(_samples().values())
     items = list(selection) if isinstance(selection, list | tuple) else [selection]
     chosen: dict[str, Sample] = {}
     for item in items:
-        s = str(item).strip()
-        if s.upper().startswith("DLC"):
-            case = get_case(s)
-            for smp in _samples().values():
-                if smp.dlc == case.dlc:
-                    chosen[smp.sample] = smp
-        elif s.lower().startswith("segments:"):
-            letters = set(s.split(":", 1)[1].upper())
-            if not letters or not letters <= set("ABCD"):
-                raise DataError(f"segment selection {s!r} must list letters of A, B, C, D.")
-            for smp in _samples().values():
-                if smp.segment in letters:
-                    chosen[smp.sample] = smp
-        else:
-            smp = get_sample(item)
+        for smp in _select_one(str(item).strip(), item):
             chosen[smp.sample] = smp
     order = list(_samples())
-    return sorted(chosen.values(), key=lambda x: order.index(x.sample))
+    rank = {k: i for i, k in enumerate(order)}
+    return sorted(chosen.values(), key=lambda x: rank.get(x.sample, len(order)))
+
+
+def _select_one(s: str, item) -> list[Sample]:
+    samples = _samples()
+    if _lookup(s, samples) is not None:
+        return [_lookup(s, samples)]
+    group = _lookup(s, _cases())
+    if group is not None or s.upper().startswith("DLC"):
+        case = group if group is not None else get_case(s)
+        return [smp for smp in samples.values() if smp.dlc == case.dlc]
+    if s.lower().startswith("segments:"):
+        letters = set(s.split(":", 1)[1].upper())
+        if not letters or not letters <= set("ABCD"):
+            raise DataError(f"segment selection {s!r} must list letters of A, B, C, D.")
+        return [smp for smp in samples.values() if smp.segment in letters]
+    return [get_sample(item)]

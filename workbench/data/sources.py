@@ -132,7 +132,12 @@ def _model(params):
 
 @dataclass(frozen=True)
 class OpenFASTSource:
-    """A folder of OpenFAST output files, one per DLC of the matrix.
+    """A folder of OpenFAST output files: one per DLC of the matrix, or your own runs.
+
+    With the paper's matrix active, the file of a DLC is ``pattern`` in ``dir``; for the
+    groups of your own runs (:func:`workbench.data.catalogue.folder_catalogue`, activated with
+    :func:`workbench.data.cases.activate`, or all at once with :func:`open_runs`) the group
+    names its file.
 
     Parameters
     ----------
@@ -160,12 +165,21 @@ class OpenFASTSource:
             "pattern": self.pattern,
             "channel_map": dict(self.channel_map or {}),
             "dlc": case.dlc,
+            **({"file": case.file} if hasattr(case, "file") else {}),
         }
 
     def record(self, case: LoadCase) -> xr.Dataset:
-        """Read the DLC's file into a record."""
-        from workbench.data.openfast import openfast_folder_record
+        """Read the DLC's file (or the file of a group of your own runs) into a record."""
+        from workbench.data.cases import RunCase
+        from workbench.data.openfast import openfast_folder_record, read_openfast
 
+        if isinstance(case, RunCase):  # a catalogue of your own runs names its file
+            return read_openfast(
+                case.file,
+                channel_map=dict(self.channel_map or {}) or None,
+                dlc=case.dlc,
+                angular_rates=self.angular_rates,
+            )
         d = Path(self.dir).expanduser()
         if not d.is_dir():
             raise DataError(
@@ -181,9 +195,48 @@ class OpenFASTSource:
         return True
 
 
+def open_runs(
+    directory: str | Path,
+    cases: str | Path | None = None,
+    *,
+    warmup_s: float | None = None,
+    segment_s: float | None = None,
+    channel_map: Mapping[str, object] | None = None,
+) -> OpenFASTSource:
+    """A folder of your own OpenFAST runs as the data source, its samples made active.
+
+    Builds the folder's catalogue (a case file, or one sample per file;
+    :mod:`workbench.data.catalogue`), activates it for this process, so that sample labels,
+    ``"all"`` and group names resolve against it, and returns the source that reads it.
+
+    Parameters
+    ----------
+    directory : str or Path
+        Folder of ``.out`` / ``.outb`` files.
+    cases : str or Path, optional
+        Case file (YAML or CSV); default ``cases.yaml|yml|csv`` in the folder, else one
+        sample per file.
+    warmup_s, segment_s : float, optional
+        Zero-config warm-up and segment length (defaults 60 s and 40 s).
+    channel_map : mapping, optional
+        Target channel -> file channel(s).
+
+    Returns
+    -------
+    OpenFASTSource
+    """
+    from workbench.data import catalogue as cat
+    from workbench.data.cases import activate
+
+    kw = {"warmup_s": cat.WARMUP_S if warmup_s is None else float(warmup_s)}
+    kw["segment_s"] = cat.SEGMENT_S if segment_s is None else float(segment_s)
+    activate(cat.folder_catalogue(directory, cases, **kw))
+    return OpenFASTSource(directory, channel_map=channel_map)
+
+
 def default_source() -> BuiltinSource:
     """The embedded default: the built-in simulator with the deck's parameters."""
     return BuiltinSource()
 
 
-__all__ = ["BuiltinSource", "OpenFASTSource", "default_source"]
+__all__ = ["BuiltinSource", "OpenFASTSource", "default_source", "open_runs"]

@@ -129,6 +129,7 @@ def estimate(
     sensors = sensors or SensorModel()
     say = progress or (lambda _msg: None)
     ids = _sample_ids(samples, cfg, sensors)
+    cfg = _physics_where_it_applies(cfg, ids, say)
     batch, phys = prepare_batch(ids, cfg, source, sensors, say, physics_cache)
     for p in batch.preps:  # the scaled arrays hold the data: keep the time axis and attributes
         p.ds = p.ds[["in_segment"]]
@@ -204,6 +205,26 @@ def _sample_ids(samples, cfg: EstimationConfig, sensors: SensorModel) -> list[st
             "protocol=offline (or the optimistic protocol=truth) with a partial sensor layout."
         )
     return [get_sample(s).sample for s in ids]
+
+
+def _physics_where_it_applies(cfg: EstimationConfig, ids: list[str], say) -> EstimationConfig:
+    """The physics baseline off for samples of your own runs (with a note).
+
+    It is the built-in model of the paper's turbine driven by the paper's load cases, so it
+    means nothing for another turbine's or another sea state's files.
+    """
+    from workbench.data.cases import RunCase, get_case
+
+    if not (cfg.physics or cfg.physics_oracle):
+        return cfg
+    own = [s for s in ids if isinstance(get_case(get_sample(s).dlc), RunCase)]
+    if not own:
+        return cfg
+    say(
+        "physics baseline off: it models the paper's turbine under the paper's load cases, "
+        f"and {len(own)} sample(s) come from your own runs"
+    )
+    return dataclasses.replace(cfg, physics=False, physics_oracle=False)
 
 
 def prepare_batch(ids, cfg, source, sensors, say, physics=None) -> tuple[Batch, list]:
