@@ -125,8 +125,9 @@ def activate_catalogue(data: DictConfig) -> None:
     if data.get("source") != "openfast" or OmegaConf.is_missing(data, "dir"):
         activate(None)
         return
-    if data.get("cases") in (None, "") and cat.is_paper_folder(Path(str(data.dir)).expanduser()):
-        activate(None)  # DLC1..DLC8: the paper's matrix, as before
+    folder = Path(str(data.dir)).expanduser()
+    if not folder.is_dir() or (data.get("cases") in (None, "") and cat.is_paper_folder(folder)):
+        activate(None)  # DLC1..DLC8: the paper's matrix (a missing folder fails at its read)
         return
     warm = data.get("warmup_s")
     activate(
