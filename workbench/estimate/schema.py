@@ -123,8 +123,22 @@ def _coords(out: Outcome, cfg, ids: list[str]) -> dict:
             np.asarray(cfg.horizons_s, float),
             {"units": "s", "long_name": "forecast horizon"},
         ),
-        "dlc": ("sample", [get_sample(s).dlc for s in ids]),
+        "dlc": (
+            "sample",
+            [get_sample(s).dlc for s in ids],
+            {"long_name": "load case (DLC) or group of your own runs (the file)"},
+        ),
         "segment": ("sample", [get_sample(s).segment for s in ids]),
+        "segment_start_s": (
+            "sample",
+            [get_sample(s).t_start for s in ids],
+            {"units": "s", "long_name": "start of the sample's window in its record"},
+        ),
+        "segment_end_s": (
+            "sample",
+            [get_sample(s).t_end for s in ids],
+            {"units": "s", "long_name": "end of the sample's window in its record"},
+        ),
     }
     return coords
 
@@ -334,6 +348,7 @@ def _attrs(out: Outcome, cfg) -> dict:
         "settings": json.dumps(settings, default=str),
         "sensor_model": preps[0].ds.attrs.get("sensor_model", ""),
         "source": preps[0].ds.attrs.get("source", ""),
+        "catalogue": _catalogue_name(),
         "generator_version": str(
             preps[0].ds.attrs.get("generator_version", preps[0].ds.attrs.get("generator", ""))
         ),
@@ -352,3 +367,10 @@ def _attrs(out: Outcome, cfg) -> dict:
         "start_step": out.batch.start,
         "segment_start_step": out.batch.seg_start,
     }
+
+
+def _catalogue_name() -> str:
+    """``paper`` (the paper's 32-sample matrix) or the folder of your own runs."""
+    from workbench.data.cases import active_catalogue
+
+    return active_catalogue().name
