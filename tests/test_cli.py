@@ -38,11 +38,13 @@ def test_default_job_prints_the_table_4_comparison_and_saves_the_result(tmp_path
         "Overall (8)",
         "Overall (16)",
         "Kalman/Measure",
-        "paper S6 Measure",
-        "0.4469",
-        "0.0808",
+        "paper S5 Measure",  # the same sample's paper numbers: its Table 3 row
+        "0.4540",
+        "0.0762",
+        "paper: Table 3, row S5 (overall only)",
     ):
         assert text in p.stdout, text
+    assert "paper S6" not in p.stdout and "0.0808" not in p.stdout  # Table 4 is S6's
     saved = list((tmp_path / "exp").rglob("result.nc"))
     assert len(saved) == 1 and (saved[0].parent / "run.json").exists()
     import xarray as xr

@@ -95,68 +95,72 @@ def notes(ds) -> list[str]:
 
 
 def results_table(ds) -> object:
-    """The Table-4-like rich table of one sample's result."""
+    """The Table-4-like rich table of one sample's result.
+
+    The paper's columns are the same sample's: per variable only for S6 (the paper's
+    Table 4), else the Overall (8) row from the sample's Table 3 row; none for a sample of your
+    own runs.
+    """
     from rich.table import Table
 
     from workbench.reference import paper
 
-    t4 = paper()["table4"]
     prim = ds.attrs["primary_filter"]
     sample = str(ds["sample"].values[0])
+    ref = _paper_reference(sample)
     r = ds["rmse"].sel(sample=sample)
     tab = Table(
         title=f"{sample} ({str(ds['dlc'].values[0])}): RMSE in normalized units - "
         f"{ds.attrs['protocol']} protocol, rank {ds.attrs['rank']}, "
         f"L = {ds.attrs['window']}, {prim}"
     )
-    for col in (
-        "variable",
-        "Measure",
-        "DMD prior",
-        "Kalman",
-        "Kalman/Measure",
-        "paper S6 Measure",
-        "paper DMD",
-        "paper Kalman",
-    ):
+    cols = ["variable", "Measure", "DMD prior", "Kalman", "Kalman/Measure"]
+    if ref is not None:
+        cols += [f"paper {sample} {k}" for k in ("Measure", "DMD", "Kalman")]
+    for col in cols:
         tab.add_column(col, justify="left" if col == "variable" else "right")
-    for v in t4["order"]:
-        pr = t4["rows"][v]
+    for v in paper()["table4"]["order"]:  # the paper's order of the 8 displacement channels
         meas, dmd, kal = (
             float(r.sel(estimator=mm, variable=v)) for mm in ("measure", "dmd_prior", prim)
         )
         ok = np.isfinite(meas) and meas > 0
-        tab.add_row(
-            v,
-            fmt(meas),
-            fmt(dmd),
-            fmt(kal),
-            fmt(kal / meas if ok else np.nan, 3),
-            f"{pr['measure']:.4f}",
-            f"{pr['dmd']:.4f}",
-            f"{pr['kalman']:.4f}",
-        )
+        row = [v, fmt(meas), fmt(dmd), fmt(kal), fmt(kal / meas if ok else np.nan, 3)]
+        if ref is not None:
+            row += _paper_cells(ref["rows"].get(v))
+        tab.add_row(*row)
     o = ds["rmse_overall"].sel(sample=sample)
-    pr = t4["rows"]["Overall"]
     for group, label in (("displacements", "Overall (8)"), ("all", "Overall (16)")):
         meas, dmd, kal = (
             float(o.sel(estimator=mm, group=group)) for mm in ("measure", "dmd_prior", prim)
         )
-        paper_cols = (
-            (f"{pr['measure']:.4f}", f"{pr['dmd']:.4f}", f"{pr['kalman']:.4f}")
-            if group == "displacements"
-            else ("", "", "")
-        )
-        tab.add_row(
-            label,
-            fmt(meas),
-            fmt(dmd),
-            fmt(kal),
-            _ratio(ds, sample, prim) if group == "displacements" else _quot(kal, meas),
-            *paper_cols,
-            style="bold",
-        )
+        row = [label, fmt(meas), fmt(dmd), fmt(kal)]
+        row.append(_ratio(ds, sample, prim) if group == "displacements" else _quot(kal, meas))
+        if ref is not None:
+            row += _paper_cells(ref["overall"] if group == "displacements" else None)
+        tab.add_row(*row, style="bold")
+    if ref is not None:
+        tab.caption = ref["note"]
     return tab
+
+
+def _paper_reference(sample: str) -> dict | None:
+    """The paper's numbers for this very sample: Table 4 (S6 only) or its Table 3 row."""
+    from workbench.reference import paper
+
+    ref = paper()
+    if sample == "S6":
+        t4 = ref["table4"]["rows"]
+        return {"rows": t4, "overall": t4["Overall"], "note": "paper: Table 4 (S6)"}
+    row = ref["table3"]["rows"].get(sample)
+    if row is None:
+        return None
+    return {"rows": {}, "overall": row, "note": f"paper: Table 3, row {sample} (overall only)"}
+
+
+def _paper_cells(pr: dict | None) -> list[str]:
+    if pr is None:
+        return ["", "", ""]
+    return [f"{pr[k]:.4f}" for k in ("measure", "dmd", "kalman")]
 
 
 def samples_table(ds) -> object:
@@ -173,9 +177,10 @@ def samples_table(ds) -> object:
         f"- {ds.attrs['protocol']} protocol, rank {ds.attrs['rank']}, "
         f"L = {ds.attrs['window']}, {prim}"
     )
+    group_col = "DLC" if ds.attrs.get("catalogue", "paper") == "paper" else "group"
     cols = (
         "sample",
-        "DLC",
+        group_col,
         "Measure",
         "DMD prior",
         "Kalman",
@@ -187,7 +192,7 @@ def samples_table(ds) -> object:
     )
     kin = "kinematic_kf" in ds["estimator"].values
     for col in cols:
-        tab.add_column(col, justify="left" if col in ("sample", "DLC") else "right")
+        tab.add_column(col, justify="left" if col in ("sample", group_col) else "right")
     for s_ in ds["sample"].values:
         s_ = str(s_)
         meas, dmd, kal = (
