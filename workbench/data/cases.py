@@ -375,7 +375,7 @@ def get_sample(sample_id: str | int) -> Sample:
             return smp
     cat = active_catalogue()
     hint = close_matches(key, _samples())
-    expected = "S1..S32" if cat.is_paper else _listed(_samples())
+    expected = "S1..S32" if cat.is_paper else f"{_listed(_samples())} (or all)"
     raise DataError(f"unknown sample {sample_id!r}; expected one of {expected}{hint}.")
 
 
@@ -443,6 +443,11 @@ def _select_one(s: str, item) -> list[Sample]:
         case = group if group is not None else get_case(s)
         return [smp for smp in samples.values() if smp.dlc == case.dlc]
     if s.lower().startswith("segments:"):
+        if not active_catalogue().is_paper:
+            raise DataError(
+                f"{s!r} selects segments of the paper's matrix; your runs have none: name "
+                f"their labels or groups instead ({_listed(samples)})."
+            )
         letters = set(s.split(":", 1)[1].upper())
         if not letters or not letters <= set("ABCD"):
             raise DataError(f"segment selection {s!r} must list letters of A, B, C, D.")

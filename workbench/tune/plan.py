@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import optuna
 from omegaconf import DictConfig, OmegaConf
 
-from workbench.config import estimation_config_from_cfg, num
+from workbench.config import activate_catalogue, estimation_config_from_cfg, num
 from workbench.errors import ConfigError
 from workbench.fsio import safe_name
 from workbench.tune.sampler import SAMPLERS
@@ -148,6 +148,7 @@ def plan_study(cfg: DictConfig) -> Plan:
     """
     from workbench.data.cases import select_samples
 
+    activate_catalogue(cfg.data)  # your own runs' labels and groups resolve in train/test
     st = cfg.study
     name = safe_name(st.name, "study.name")
     if str(st.objective) not in OBJECTIVES:
