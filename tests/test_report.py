@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from workbench.errors import DataError
 from workbench.report import tables as T
 from workbench.report.document import Document, Table
 from workbench.report.inputs import load_inputs
@@ -34,10 +33,10 @@ def run(args, exp, module="workbench", timeout=900):
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    """A rank sweep (3, 6) over S1 and S5 on 10 s segments, plus the paper analyses."""
+    """A rank sweep (3, 6) over S1 and S6 (Table 4's) on 10 s segments, plus the analyses."""
     exp = tmp_path_factory.mktemp("report") / "exp"
     p = run(
-        ["-m", "job=analysis,estimate", "model.rank=3,6", "case=list", "case.samples=[S1,S5]"]
+        ["-m", "job=analysis,estimate", "model.rank=3,6", "case=list", "case.samples=[S1,S6]"]
         + ["case.segment_s=10"],
         exp,
     )
@@ -104,7 +103,7 @@ def test_tables_have_the_expected_rows_and_columns(tiny):
     _, _, results, analysis = tiny
     inp = load_inputs([results, analysis])
     t3 = T.table3(inp)
-    assert [r[0] for r in t3.rows] == ["S1", "S5", "mean"] and len(t3.columns) == 13
+    assert [r[0] for r in t3.rows] == ["S1", "S6", "mean"] and len(t3.columns) == 13
     assert t3.columns[11] == "kinematic KF ours" and 0 < t3.rows[-1][12] < 1
     assert all(len(r) == len(t3.columns) for r in t3.rows)
     t4 = T.table4(inp)
@@ -118,18 +117,21 @@ def test_tables_have_the_expected_rows_and_columns(tiny):
     c2 = next(r for r in cl.rows if r[0] == "C2")
     assert c2[4] == "yes"  # DMD and FFT agree on the regular wave (built-in simulator)
     t1 = T.table1(inp)
-    assert [r[0] for r in t1.rows] == ["S1", "S5"] and len(t1.columns) == 13
+    assert [r[0] for r in t1.rows] == ["S1", "S6"] and len(t1.columns) == 13
     sens = T.sensitivity_table(inp, "rank")
     assert [r[0] for r in sens.rows] == ["rank 3", "rank 6"]
     # our numbers are the stored ones
     ds = xr.load_dataset(results)
     ours = float(
         ds["rmse_overall"]
-        .sel(model_rank=3, sample="S5", estimator="astkf")
+        .sel(model_rank=6, sample="S6", estimator="astkf")  # the base point: the paper's rank
         .sel(group="displacements")
         .squeeze()
     )
     assert t3.rows[1][7] == pytest.approx(ours)
+    assert "model_rank 6" in t3.caption
+    c10 = next(r for r in cl.rows if r[0] == "C10")
+    assert c10[4] == "n.a." and "2 of the 32 samples" in c10[3]  # not judged on two samples
 
 
 def test_missing_variable_gives_one_sentence_and_exit_2(tiny, tmp_path):
@@ -169,9 +171,30 @@ def test_a_sweep_name_folder_means_its_newest_launch(tiny):
     assert inp.paths["results"] == results and inp.analysis is None  # two analyses: none picked
 
 
-def test_analysis_alone_is_not_enough(tiny):
-    with pytest.raises(DataError, match="no estimation results"):
-        load_inputs([tiny[3]])
+def _not_in_report(out) -> dict:
+    meta = json.loads((out / "report.json").read_text())
+    return {s["item"]: s["reason"] for s in meta["skipped"]}
+
+
+@pytest.mark.parametrize("which", ["rank sweep", "one job", "analysis"])
+def test_the_report_builds_what_its_inputs_allow_and_lists_the_rest(tiny, tmp_path, which):
+    exp, sweep, results, analysis = tiny
+    given = {
+        "rank sweep": results,
+        "one job": next(p for p in sorted(sweep.glob("*/result.nc")) if "job=estimate" in str(p)),
+        "analysis": analysis,
+    }[which]
+    out = tmp_path / "r"
+    p = run([str(given), "--out", str(out)], exp, module="workbench.report")
+    assert p.returncode == 0, p.stderr
+    skipped = _not_in_report(out)
+    md = (out / "index.md").read_text()
+    assert "## Not in this report" in md
+    if which == "analysis":
+        assert "estimation results" in skipped["Table 3"] and "Table 2" not in skipped
+    else:  # no analysis: Table 2 and the analysis figures are listed, the rest is there
+        assert "paper analyses" in skipped["Table 2"] and "fig07_dmd_dlc1" in skipped
+        assert "Table 3" not in skipped and "Table 1 -" in md
 
 
 def test_document_renders_markdown_and_html(tmp_path):

@@ -246,3 +246,22 @@ def test_conditional_parameters_follow_their_condition():
     assert thr["filter.threshold_k"] == 2.0 and thr["model.refresh"] == "threshold"
     with pytest.raises(ConfigError, match="needs a non-empty choices"):
         parse_space({"r": {"key": "model.rank", "type": "categorical", "choices": []}}, cfg)
+
+
+def test_a_report_builds_from_a_study_alone(study):
+    exp = study[0]
+    out = exp.parent / "study_report"
+    p = subprocess.run(
+        [sys.executable, "-m", "workbench.report", str(exp / "studies" / "s"), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=exp.parent,
+        timeout=600,
+    )
+    assert p.returncode == 0, p.stderr
+    import json
+
+    meta = json.loads((out / "report.json").read_text())
+    skipped = {s["item"]: s["reason"] for s in meta["skipped"]}
+    assert "estimation results" in skipped["Table 3"] and "Optuna study" not in skipped
+    assert "## 3. Optuna study" in (out / "index.md").read_text()

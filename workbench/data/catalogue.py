@@ -58,7 +58,20 @@ def is_paper_folder(directory: Path) -> bool:
 
 
 def case_file(directory: Path, given: str | Path | None = None) -> Path | None:
-    """The case file to use: the one given, else the first of :data:`CASE_FILES` present."""
+    """The case file to use: the one given, else the first of :data:`CASE_FILES` present.
+
+    Parameters
+    ----------
+    directory : Path
+        The runs' folder (a relative ``given`` path is tried there too).
+    given : str or Path, optional
+        The case file named on the command line (``data.cases``).
+
+    Returns
+    -------
+    Path or None
+        None: no case file (zero-config).
+    """
     if given not in (None, ""):
         p = Path(given).expanduser()
         p = p if p.is_absolute() or p.exists() else directory / p

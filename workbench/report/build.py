@@ -80,8 +80,8 @@ from workbench.fsio import DIR_MODE, ensure_dir, guarded, pid_exists, storage_se
 from workbench.reference import paper
 from workbench.report import tables as T
 from workbench.report.document import Document, Figure, Table
-from workbench.report.inputs import PAPER_COMMAND, Inputs, load_inputs, reading
-from workbench.report.select import base, primary
+from workbench.report.inputs import PAPER_COMMAND, Inputs, MissingInput, load_inputs, reading
+from workbench.report.select import base, describe_base, primary
 from workbench.results import now_iso
 
 #: Paper figures in the order of the paper (file stems of workbench.report.figures).
@@ -477,7 +477,7 @@ def _document(inp: Inputs, out: Path, title, say) -> tuple[Document, list[dict]]
     from workbench.report.figures import make_figures
 
     res = inp.results
-    src = str(res.attrs.get("source", ""))
+    src = "" if res is None else str(res.attrs.get("source", ""))
     doc = Document(title or "W-DMD + ASTKF state estimation of a floating wind turbine: report")
     t = time.perf_counter()
     figs, fig_skips = make_figures(inp, out / "figures")
@@ -568,8 +568,12 @@ def _document(inp: Inputs, out: Path, title, say) -> tuple[Document, list[dict]]
 
 
 def _add(doc: Document, skipped: list, what: str, make: Callable) -> None:
-    """Add the table(s) ``make`` returns; None means the inputs do not cover it (noted)."""
-    got = make()
+    """Add the table(s) ``make`` returns; None or an absent input: noted as left out."""
+    try:
+        got = make()
+    except MissingInput as exc:
+        skipped.append({"item": what, "reason": str(exc)})
+        return
     if got is None:
         skipped.append({"item": what, "reason": "the results do not vary or hold it"})
         return
@@ -585,6 +589,13 @@ def _protocol(res, b: dict) -> str:
 
 def _intro(inp: Inputs, src: str) -> str:
     res = inp.results
+    if res is None:
+        given = ", ".join(f"{k} ({p.name})" for k, p in inp.paths.items())
+        return (
+            f"Built from {given} only: no estimation results, so the tables and figures that "
+            'need them are listed under "Not in this report" with what to run. Nothing was '
+            "simulated or estimated for the report."
+        )
     b = base(res)
     n = int(np.atleast_1d(res["sample"].values).size)
     approx = (
@@ -598,7 +609,7 @@ def _intro(inp: Inputs, src: str) -> str:
     return (
         approx
         + f"Estimation results: {n} samples, primary filter {primary(res)}, base setting "
-        + (f"point `{b['point']}`" if b else "as stored")
+        + (describe_base(b) if b else "as stored")
         + f", protocol {_protocol(res, b)}. Everything below is drawn from the "
         "stored netCDF results named under Provenance; nothing was simulated or estimated "
         f"for the report. Regenerate: `{PAPER_COMMAND}` then `python -m workbench.report "

@@ -37,6 +37,10 @@ from workbench.fsio import guarded
 PAPER_COMMAND = "python -m workbench +sweep=paper"
 
 
+class MissingInput(DataError):
+    """An item needs an input kind that was not given: listed under "Not in this report"."""
+
+
 @dataclass
 class Inputs:
     """The datasets a report is built from (each with the path it was read from).
@@ -76,12 +80,14 @@ class Inputs:
 
         Raises
         ------
+        MissingInput
+            The input is absent (the item is left out of the report).
         DataError
-            The input is absent or lacks a variable.
+            The input lacks a variable (a file of another version: the build fails).
         """
         ds = getattr(self, kind)
         if ds is None:
-            raise DataError(f"{what} needs {HOW[kind]}")
+            raise MissingInput(f"{what} needs {HOW[kind]}")
         missing = [v for v in variables if v not in ds.variables]
         if missing:
             raise DataError(
@@ -250,7 +256,8 @@ def load_inputs(args: list[str | Path]) -> Inputs:
     Raises
     ------
     DataError
-        Unreadable or unclassifiable files, two inputs of one kind, or no estimation results.
+        Unreadable or unclassifiable files, or two inputs of one kind. Any one kind is enough:
+        the report builds what it covers and lists the rest.
     """
     if not args:
         raise DataError(f"no results given; run `{PAPER_COMMAND}` and pass its sweep directory.")
@@ -272,6 +279,4 @@ def load_inputs(args: list[str | Path]) -> Inputs:
                 )
             setattr(inp, kind, _squeeze_swept(ds) if kind != "study" else ds)
             inp.paths[kind] = path
-    if inp.results is None:
-        raise DataError(f"no estimation results among the inputs; {HOW['results']}")
     return inp

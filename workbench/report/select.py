@@ -92,10 +92,50 @@ def swept_dims(results: xr.Dataset) -> list[str]:
     return [d for d in dims if d in results.dims]
 
 
+#: The paper's setting on each axis a sweep may vary: the base point of the report.
+PAPER_SETTING = {
+    "model_rank": 6,
+    "model_window": 100,
+    "filter_alpha": 0.05,
+    "filter_threshold_k": 3.0,
+    "protocol": "measurement",
+}
+
+
 def base(results: xr.Dataset) -> dict:
-    """Selector of the base setting."""
+    """Selector of the base setting: point ``rank6``, else the paper's value on every swept axis.
+
+    A swept axis without the paper's value stays at its first value (:func:`at`).
+    """
     p = base_point(results)
-    return {"point": p} if p is not None else {}
+    if p is not None:
+        return {"point": p}
+    sel = {}
+    for d in swept_dims(results):
+        want = PAPER_SETTING.get(d)
+        vals = list(results[d].values) if d in results.coords else []
+        hit = [v for v in vals if _same_value(v, want)] if want is not None else []
+        if hit:
+            sel[d] = hit[0]
+    return sel
+
+
+def describe_base(sel: dict) -> str:
+    """A base selector in words: ``point `rank6``` or ``model_rank 6, ...``."""
+    if "point" in sel:
+        return f"point `{sel['point']}`"
+    return ", ".join(f"{k} {_plain(v)}" for k, v in sel.items()) or "the results as stored"
+
+
+def _plain(v) -> str:
+    return str(v.item() if hasattr(v, "item") else v)
+
+
+def _same_value(v, want) -> bool:
+    try:
+        return abs(float(v) - float(want)) < 1e-9
+    except (TypeError, ValueError):
+        return str(v) == str(want)
 
 
 def setting(results: xr.Dataset, sel: dict, name: str) -> str:

@@ -19,7 +19,7 @@ from workbench.data.cases import get_sample
 from workbench.data.schema import units
 from workbench.reference import paper
 from workbench.report.document import Table
-from workbench.report.inputs import Inputs
+from workbench.report.inputs import PAPER_COMMAND, Inputs
 from workbench.report.select import (
     LABELS,
     at,
@@ -53,10 +53,10 @@ def _f(x: object) -> float:
 
 
 def _base_label(results: xr.Dataset) -> str:
+    from workbench.report.select import describe_base
+
     b = base(results)
-    if b:
-        return f"point `{b['point']}`"
-    return "the results"
+    return describe_base(b) if b else "the results"
 
 
 def _samples(results: xr.Dataset) -> list[str]:
@@ -320,8 +320,14 @@ def table4(inp: Inputs, sample: str = "S6") -> Table:
     ds = at(res, base(res))
     prim = primary(res)
     ref = paper()["table4"]
-    if sample not in _samples(ds):
-        sample = _samples(ds)[0]
+    if sample not in _samples(ds):  # the paper's numbers are S6's: no other sample beside them
+        from workbench.report.inputs import MissingInput
+
+        raise MissingInput(
+            f"Table 4 is the paper's sample {sample}, which these results do not hold "
+            f"(they hold {', '.join(_samples(ds)[:6])}); run a sweep over {sample} (e.g. "
+            f"`{PAPER_COMMAND}`)"
+        )
     rows = []
     for v in ref["order"]:
         r = ref["rows"][v]
@@ -519,16 +525,22 @@ def claims(inp: Inputs) -> Table:
         dmd = overall(res, b, "dmd_prior")
         turb = [s for s in map(str, dmd["sample"].values) if _turbulent(s)]
         dm = dmd.sel(sample=turb) if turb else dmd
+        spread = f" +/- {float(dm.std()):.3f}" if dm.size > 1 else " (one sample: no spread)"
+        whole = k.size >= 32  # the claim is a statement over the whole matrix
         row(
             "C10",
             "over 32 samples: minimum Kalman RMSE 0.0606 (S26); DMD 0.207 +/- 0.032 (turbulent)",
             "0.0606 (S26); 0.207 +/- 0.032",
-            f"{float(k.min()):.4f} ({str(k['sample'].values[i])}); {float(dm.mean()):.3f} +/- "
-            f"{float(dm.std()):.3f} ({len(turb)} turbulent samples)",
+            f"{float(k.min()):.4f} ({str(k['sample'].values[i])}); {float(dm.mean()):.3f}"
+            f"{spread} ({len(turb)} turbulent samples; {k.size} samples in all"
+            + ("" if whole else f": {k.size} of the 32 samples, not judged")
+            + ")",
             _agree(
                 abs(float(k.min()) / v["C10"]["min_kalman"] - 1) < 0.25,
                 abs(float(dm.mean()) / v["C10"]["dmd_turbulent_mean"] - 1) < 0.1,
-            ),
+            )
+            if whole
+            else "n.a.",
             "results: rmse_overall",
         )
     # C11
@@ -1012,7 +1024,7 @@ def provenance(inp: Inputs) -> list[Table]:
     )
     out = [files]
     res = inp.results
-    if "point" in res.dims and "run_hash" in res:
+    if res is not None and "point" in res.dims and "run_hash" in res:
         prow = []
         for p in map(str, res["point"].values):
             s = {"point": p}
@@ -1076,7 +1088,7 @@ def configurations(inp: Inputs) -> list[tuple[str, str]]:
     """
     out = []
     res = inp.results
-    if "run_config" in res:
+    if res is not None and "run_config" in res:
         cfg = res["run_config"]
         keep = [d for d in cfg.dims if d != "sample"]
         cfg = cfg.isel({d: 0 for d in cfg.dims if d == "sample"})
