@@ -48,7 +48,8 @@ class Table:
                 return ""
             if v in (float("inf"), float("-inf")):  # never a result
                 return "n/a"
-            return f"{v:.{self.digits}f}"
+            text = f"{v:.{self.digits}f}"
+            return text[1:] if text.startswith("-") and float(text) == 0 else text  # no "-0.000"
         return str(v)
 
 

@@ -156,7 +156,10 @@ def get_case_row(dlc: str) -> str:
     from workbench.data.cases import get_case
 
     c = get_case(dlc)
-    return f"{c.wave} Hs {c.hs:g} m Tp {c.tp:g} s, {c.wind} wind {c.wind_mean:g} m/s"
+    wave = "still water" if c.wave == "still" else f"{c.wave} Hs {c.hs:g} m Tp {c.tp:g} s"
+    if getattr(c, "ramp", None):  # DLC5 falls 14.6 -> 5.8 m/s, DLC6 rises 5.3 -> 9.7 m/s
+        return f"{wave}, ramp wind {c.ramp[0]:.1f} -> {c.ramp[1]:.1f} m/s over the record"
+    return f"{wave}, {c.wind} wind {c.wind_mean:g} m/s"
 
 
 def table2(inp: Inputs) -> list[Table]:
@@ -238,6 +241,7 @@ def table3(inp: Inputs) -> Table:
     rows, acc = [], []
     has_kin = "kinematic_kf" in [str(e) for e in res["estimator"].values]
     kin_all = overall(res, b, "kinematic_kf") if has_kin else None
+    same = _same_protocol(res, b, prim)  # ours under the paper's (truth) protocol, if run
     for s in _samples(res):
         o = {e: overall(res, b, e) for e in ("measure", "dmd_prior", prim)}
         vals = [_pick(o[e], s) for e in ("measure", "dmd_prior", prim)]
@@ -262,10 +266,12 @@ def table3(inp: Inputs) -> Table:
                 all16,
                 kin,
                 kin / vals[0] if vals[0] else np.nan,
+                *([_pick(same[e], s) for e in same] if same else []),
             ]
         )
         acc.append([r.get("measure", np.nan), vals[0], r.get("dmd", np.nan), vals[1]])
         acc[-1] += [r.get("kalman", np.nan), vals[2], pr, rows[-1][9], all16, kin, rows[-1][12]]
+        acc[-1] += rows[-1][13:]
     if rows:
         mean = np.nanmean(np.array(acc, float), axis=0)
         rows.append(["mean", "", *mean.tolist()])
@@ -286,9 +292,11 @@ def table3(inp: Inputs) -> Table:
             f"{LABELS.get(prim, prim)} ours, 16 states",
             "kinematic KF ours",
             "kinematic KF/Measure ours",
+            *(f"{LABELS.get(e, e)}/Measure ours, truth protocol" for e in same),
         ],
         rows,
-        "Normalized units (each channel z-scored by its noisy segment measurement). Overall = "
+        ("" if not same else _SAME_NOTE)
+        + "Normalized units (each channel z-scored by its noisy segment measurement). Overall = "
         "RMS over the 8 displacement channels (Table 4's Overall row equals it); the "
         "'16 states' column is over all 16 states. The ratio Kalman/Measure is the comparable "
         "figure across set-ups. The kinematic KF knows nothing about the turbine: a "
@@ -354,6 +362,34 @@ def table4(inp: Inputs, sample: str = "S6") -> Table:
         rows,
         "Normalized units. Overall = RMS of the 8 rows.",
     )
+
+
+_SAME_NOTE = (
+    "Like for like: the paper's numbers come from models identified on the clean states (its "
+    "apparent protocol); the last columns are ours under that same truth protocol, the base "
+    "columns under the protocol of the base point. "
+)
+
+
+def _same_protocol(res: xr.Dataset, b: dict, prim: str) -> dict:
+    """Kalman/Measure per sample under the truth protocol at the base's other settings.
+
+    Returns ``{estimator: DataArray}`` for the primary and the plain KF, {} when the results
+    hold no truth-protocol point (or the base is one).
+    """
+    from workbench.report.select import points_with, setting
+
+    if not b or setting(res, b, "protocol") == "truth":
+        return {}
+    keep = {k: setting(res, b, k) for k in ("rank", "window", "model") if f"run_{k}" in res}
+    pts = points_with(res, protocol="truth", **keep)
+    if not pts:
+        return {}
+    sel = {"point": pts[0]}
+    meas = overall(res, sel, "measure")
+    ests = [prim] + (["kf"] if prim != "kf" else [])
+    have = [str(e) for e in res["estimator"].values]
+    return {e: overall(res, sel, e) / meas for e in ests if e in have}
 
 
 def _cols(prim: str) -> tuple[str, str, str]:
