@@ -62,6 +62,10 @@ _COLORS = {
     "random_walk_kf": "tab:pink",
     "lowpass": "0.3",
 }
+#: Optuna plots the report leaves out: the parallel-coordinate plot is unreadable at report
+#: size and the pruner's intermediate values are one unlabelled line per trial (the study's
+#: own tables and the optimisation history say the same better). They stay in the study folder.
+LEFT_OUT = frozenset({"parallel", "intermediate"})
 _OPTUNA = {
     "history": "optimization history (`plot_optimization_history`)",
     "importances": "hyperparameter importances (`plot_param_importances`, fANOVA)",
@@ -1398,10 +1402,12 @@ def natural_periods(inputs: Inputs, out_dir: Path) -> Figure:
         if np.isfinite(p):
             a.annotate(f"{p:.1f} s", (p, yi), xytext=(6, 6), textcoords="offset points", fontsize=7)
     a.set_xscale("log")
+    span = np.concatenate([lo, hi, per[np.isfinite(per)]])
+    a.set_xlim(span.min() / 1.3, span.max() * 1.6)  # room for the labels right of the points
     a.set_yticks(y, dofs)
     a.set(xlabel="natural period (s, log scale)", ylabel="degree of freedom")
     a.grid(axis="x", which="both", alpha=0.3)
-    a.legend(fontsize=8, loc="lower right")
+    a.legend(fontsize=8, loc="lower right", framealpha=0.9)
     cap = (
         "Natural periods of the built-in simulator's parked linear system per degree of freedom "
         "(points) against the target ranges it was tuned to (bars)." + _source(ds)
@@ -1597,6 +1603,8 @@ def study_plots(inputs: Inputs, out_dir: Path) -> list[Figure]:
     out = []
     name = inputs.study.attrs.get("study_name", "")
     for png in sorted(folder.glob("*.png")) if folder.is_dir() else []:
+        if png.stem in LEFT_OUT:  # unreadable at report size; our own figures show it better
+            continue
         fname = f"study_optuna_{png.stem}"
         dest = Path(out_dir) / f"{fname}.png"
         shutil.copyfile(png, dest)
