@@ -715,10 +715,15 @@ def ablation(inp: Inputs) -> Table:
         f"Ablation - every estimator at {_base_label(res)} (overall RMSE, normalized)",
         ["estimator", "samples", "mean", "std", "min", "max", "mean, 16 states", "/ Measure"],
         rows,
-        "KF, STF (fading factor only), Sage-Husa (noise adaptation only) and ASTKF (both) share "
-        "the same W-DMD models; RTS smooths the primary filter (offline, not causal); the "
-        "physics KF uses the simulator's linearisation with causal inputs (a baseline the paper "
-        "does not have); the physics oracle, where present, sees the whole record's waves.",
+        "KF, STF (fading factor only), Sage-Husa (noise adaptation only), ASTKF (both) and the "
+        "adaptive filter (noise scales by recursive maximum likelihood), where run, share the "
+        f"same W-DMD models; RTS is the Rauch-Tung-Striebel smoother of the primary filter "
+        f"({LABELS.get(primary(res), primary(res))}): its own posteriors, covariances and "
+        "models run backwards over the segment (offline: it uses future measurements). The "
+        "physics KF is the built-in simulator's linearisation driven by causal inputs (the wave "
+        "elevation and wind measured up to each step; a baseline the paper does not have); the "
+        "physics oracle, where present, sees the whole record's waves (not causal). The naive "
+        "baselines (kinematic KF, random-walk KF, low-pass) know nothing about the turbine.",
     )
 
 
