@@ -717,7 +717,7 @@ def ablation(inp: Inputs) -> Table:
         rows,
         "KF, STF (fading factor only), Sage-Husa (noise adaptation only), ASTKF (both) and the "
         "adaptive filter (noise scales by recursive maximum likelihood), where run, share the "
-        f"same W-DMD models; RTS is the Rauch-Tung-Striebel smoother of the primary filter "
+        "same W-DMD models; RTS is the Rauch-Tung-Striebel smoother of the primary filter "
         f"({LABELS.get(primary(res), primary(res))}): its own posteriors, covariances and "
         "models run backwards over the segment (offline: it uses future measurements). The "
         "physics KF is the built-in simulator's linearisation driven by causal inputs (the wave "
