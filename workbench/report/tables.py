@@ -481,7 +481,8 @@ def claims(inp: Inputs) -> Table:
             "rank-6 constant (A, B) reproduces DLC1 heave/surge/pitch 1685-1700 s, mean "
             "relative error < 9 %",
             "< 9 %",
-            f"{100 * rv:.1f} % of the value; {100 * rd:.0f} % of the motion (RMS about the mean)",
+            f"{100 * rv:.1f} % of the value (the paper's metric); stricter: {100 * rd:.0f} % of "
+            "the motion (RMS about the mean)",
             _c5_agreement(rv, rd, v["C5"]["rel_err_max"]),
             "analysis: rom_rel_err_value, rom_rel_err",
         )
@@ -520,11 +521,13 @@ def claims(inp: Inputs) -> Table:
         h5 = an["fc_rel_err"].sel(channel="PtfmHeave", fc_horizon=5.0)
         e = {str(d): 100 * _f(h.sel(dlc=d)) for d in h["dlc"].values}
         e5_ = {str(d): 100 * _f(h5.sel(dlc=d)) for d in h5["dlc"].values}
-        ours = "DMD forecast after 600 steps, heave RMS error / training std: " + ", ".join(
+        ours = "DMD forecast after 600 steps, heave RMS error / training std (judged on DLC1, "
+        ours += "the paper's Fig. 12): " + ", ".join(
             f"{d} {e[d]:.0f} % (2 s), {e5_[d]:.0f} % (5 s)" for d in e
         )
         lim = v["C8"]["err_pct_2s"]
-        agree = "yes" if max(e.values()) < lim else ("partly" if min(e.values()) < lim else "no")
+        # the paper's claim is its Fig. 12, DLC1: judged there; the others are context
+        agree = ("yes" if e["DLC1"] < lim else "no") if "DLC1" in e else "n.a."
         row(
             "C8",
             "DMD short-term forecast accurate to ~5 s; error < 5 % within 2 s",
@@ -541,15 +544,18 @@ def claims(inp: Inputs) -> Table:
     if len(sens) >= 2:
         sels = [s for _, s in sens]
         common = common_samples(res, sels, prim)
-        means = {lab: float(overall(res, s, prim).sel(sample=common).mean()) for lab, s in sens}
+        per = {lab: overall(res, s, prim).sel(sample=common).values for lab, s in sens}
+        means = {lab: float(np.mean(x)) for lab, x in per.items()}
         best = min(means, key=means.get)
         text = ", ".join(f"{k}: {v:.3f}" for k, v in means.items())
+        diffs = _paired_differences(per)
         row(
             "C9",
             "W-DMD + ASTKF: rank 3 diverges, rank 4 ok 80 % of the time, rank 6 best",
             "rank 6 best; 1.0 -> 0.4 -> 0.2",
-            f"mean {LABELS.get(prim, prim)} RMSE over {len(common)} samples: {text}; best {best}",
-            _c9_agreement(means),
+            f"mean {LABELS.get(prim, prim)} RMSE over {len(common)} samples: {text}; best "
+            f"{best}; {diffs}",
+            _c9_agreement(means, per),
             "results: rmse_overall along the rank points",
         )
     else:
@@ -579,39 +585,41 @@ def claims(inp: Inputs) -> Table:
             else "n.a.",
             "results: rmse_overall",
         )
-    # C11
-    share = ds["error_share"].sel(estimator=prim)
-    share_d = ds["error_share"].sel(estimator="dmd_prior")
-    mean_k = share.mean("sample") if "sample" in share.dims else share
-    mean_d = share_d.mean("sample") if "sample" in share_d.dims else share_d
-    top = str(mean_k.idxmax("variable").item())
-    row(
-        "C11",
-        "TTDspFA is the largest error source",
-        "TTDspFA; 42.9 % (Kalman), 44.4 % (DMD) of Table 4's squared error",
-        f"largest: {top}; TTDspFA {100 * _f(mean_k.sel(variable='TTDspFA')):.1f} % "
-        f"({LABELS.get(prim, prim)}), {100 * _f(mean_d.sel(variable='TTDspFA')):.1f} % (DMD "
-        "prior), mean over samples",
-        "yes" if top == v["C11"]["variable"] else "no",
-        "results: error_share",
-    )
+    # C11: the paper's Table 4 is S6: judged there (else on the mean over samples, at most
+    # "partly")
+    row("C11", "", "", *_claim_c11(ds, prim, v["C11"]))
     return Table(
         "claims",
         "Claims C1-C11 of the paper: paper | ours | agreement",
         ["#", "claim", "paper", "ours", "agrees", "from"],
         rows,
         "Agreement: yes = same conclusion within the stated tolerance; partly = same direction, "
-        "different size or definition; no = a different result; n.a. = input absent. C6 is "
-        "computed from the stored DLC1 series: turning points are the extrema of the true heave, "
-        "surge and pitch; the peak error is the mean |error| there.",
+        "different size or definition; no = a different result; n.a. = input absent or too "
+        "few samples to judge. The rules, claim by claim, each judged by the paper's own metric "
+        "and case: C1 the number of modes equal and the first mode's energy within 5 points; "
+        "C2 DMD and FFT within 0.3 % and DMD within 1 % of the paper's; C3 both within 3 % "
+        "(partly within 6 %); C4 every eigenvalue inside the unit circle (partly within 1.001); "
+        "C5 the error relative to the value below 9 % (the error relative to the motion is "
+        "shown, not judged); C6 the reduction within 10 points of 73.2 % and the maximum below "
+        "0.15 (both: yes; one: partly); C7 the heave correlation after 1640 s below 0.5; C8 "
+        "DLC1's heave forecast error at 2 s below 5 % (the paper's Fig. 12; other DLCs are "
+        "context); C9 rank 6 best and rank 3 worse than rank 6 beyond the 95 % t-interval of the "
+        "paired differences over samples (partly: rank 6 best only); C10 only over all 32 "
+        "samples: minimum within 25 % and the turbulent DMD mean within 10 %; C11 at S6 "
+        "(Table 4's sample): TTDspFA the largest share and within 10 points of 42.9 % (partly: "
+        "largest only, or judged on other samples). C6 is computed from the stored DLC1 series: "
+        "turning points are the extrema of the true heave, surge and pitch; the peak error is "
+        "the mean |error| there.",
     )
 
 
-def _c5_agreement(rel_value: float, rel_motion: float, limit: float) -> str:
-    """C5: yes if both relative errors are below the limit, partly if the value-relative is."""
-    if rel_value < limit and rel_motion < limit:
-        return "yes"
-    return "partly" if rel_value < limit else "no"
+def _c5_agreement(rel_value: float, rel_motion: float, limit: float) -> str:  # noqa: ARG001
+    """C5, judged by the paper's own metric: the error relative to the value below the limit.
+
+    The error relative to the motion (RMS about the mean) is printed beside it as the
+    stricter reading; it does not decide the verdict.
+    """
+    return "yes" if rel_value < limit else "no"
 
 
 def _agree(*parts: bool) -> str:
@@ -619,13 +627,81 @@ def _agree(*parts: bool) -> str:
     return "yes" if all(parts) else ("partly" if any(parts) else "no")
 
 
-def _c9_agreement(means: dict[str, float]) -> str:
-    """C9: yes if rank 6 is best and rank 3 clearly worse (> 10 %), partly if rank 6 is best."""
+def _paired_differences(per: dict[str, np.ndarray]) -> str:
+    """Each rank's RMSE minus rank 6's, paired by sample: mean and 95 % t-interval."""
+    ref = next((k for k in per if k.endswith(" 6")), None)
+    if ref is None:
+        return "no rank 6 to compare with"
+    parts = []
+    for k, x in per.items():
+        if k == ref:
+            continue
+        lo, mid, hi = _t_interval(x - per[ref])
+        parts.append(f"{k} - {ref}: {mid:+.3f} [{lo:+.3f}, {hi:+.3f}]")
+    n = len(per[ref])
+    return (
+        f"paired differences, 95 % t-intervals over the {n} samples (one noise seed each): "
+        + "; ".join(parts)
+    )
+
+
+def _t_interval(d: np.ndarray) -> tuple[float, float, float]:
+    """(lo, mean, hi) of the 95 % Student-t interval of the mean of d (NaN below 2 values)."""
+    from scipy.stats import t as student
+
+    d = np.asarray(d, float)
+    m = float(d.mean()) if d.size else float("nan")
+    if d.size < 2:
+        return float("nan"), m, float("nan")
+    half = float(student.ppf(0.975, d.size - 1) * d.std(ddof=1) / np.sqrt(d.size))
+    return m - half, m, m + half
+
+
+def _c9_agreement(means: dict[str, float], per: dict[str, np.ndarray] | None = None) -> str:
+    """C9 verdict: rank 6 best and rank 3 worse beyond its 95 % interval (paired over samples).
+
+    yes: both; partly: rank 6 best only; no: another rank best.
+    """
     best = min(means, key=means.get)
-    r3 = next((v for k, v in means.items() if k.endswith(" 3")), None)
-    if best.endswith(" 6"):
-        return "yes" if r3 is not None and r3 > 1.1 * means[best] else "partly"
-    return "no"
+    if not best.endswith(" 6"):
+        return "no"
+    r3 = next((k for k in means if k.endswith(" 3")), None)
+    if r3 is None:
+        return "partly"
+    if per is None:
+        return "yes" if means[r3] > 1.1 * means[best] else "partly"
+    lo, _, _ = _t_interval(per[r3] - per[best])
+    return "yes" if np.isfinite(lo) and lo > 0 else "partly"
+
+
+def _claim_c11(ds: xr.Dataset, prim: str, ref: dict) -> list:
+    """C11 (TTDspFA the largest error source, 42.9 % of Table 4's squared error): ours, verdict.
+
+    Judged at S6 (Table 4's sample): yes if TTDspFA is the largest share and within 10
+    percentage points of the paper's, partly if only the largest, no otherwise. Without S6,
+    on the mean over the samples, and at most partly (another sample set).
+    """
+    share = ds["error_share"].sel(estimator=prim)
+    share_d = ds["error_share"].sel(estimator="dmd_prior")
+    at_s6 = "sample" in share.dims and "S6" in [str(x) for x in share["sample"].values]
+    if at_s6:
+        k, d, where = share.sel(sample="S6"), share_d.sel(sample="S6"), "at S6 (Table 4's sample)"
+    else:
+        k = share.mean("sample") if "sample" in share.dims else share
+        d = share_d.mean("sample") if "sample" in share_d.dims else share_d
+        where = "mean over samples (S6 not in the results)"
+    top = str(k.idxmax("variable").item())
+    pct = 100 * _f(k.sel(variable="TTDspFA"))
+    is_top = top == ref["variable"]
+    close = abs(pct - 100 * ref.get("share_kalman", 0.429)) < 10
+    verdict = ("yes" if close else "partly") if is_top else "no"
+    if not at_s6 and verdict == "yes":
+        verdict = "partly"
+    ours = (
+        f"largest: {top}; TTDspFA {pct:.1f} % ({LABELS.get(prim, prim)}), "
+        f"{100 * _f(d.sel(variable='TTDspFA')):.1f} % (DMD prior), {where}"
+    )
+    return [ours, verdict, "results: error_share"]
 
 
 def _turbulent(sample: str) -> bool:
