@@ -30,6 +30,10 @@ Contents (dimension ``dlc`` = DLC1, DLC2 where both are analysed):
 * ``A(row, col)``, ``B(row, input)`` of the rank-r DMDc of DLC1 over the ROM window (Fig. 10).
 * ``rom_truth``/``rom_pred(t_rom, channel)``, ``rom_rel_err(channel)`` (error relative to the
   channel's variation) and ``rom_rel_err_value(channel)`` (relative to its value) (Fig. 11; C5).
+* ``kf_meas``/``kf_est(t_rom, channel)``: the paper's Fig. 13 / C6 set-up, a plain KF on that
+  constant (A, B) with H = I over the same window, the states measured with white noise of
+  sigma = 0.5 (normalized units; noise seed ``kf_seed``), Q the fit's residual covariance,
+  R = 0.25 I; normalized units like ``rom_*`` divided by their std (``kf_truth``).
 * ``fc_truth``/``fc_pred(dlc, fc_step, channel)``: rank-r DMD of the first 600 snapshots,
   reconstructed over them and forecast from the last; ``fc_rel_err(dlc, fc_horizon, channel)``
   (Figs. 12, 17; C8).
@@ -93,6 +97,8 @@ class AnalysisConfig:
         End of the fixed-(A, B) simulation.
     fixed_split : float
         Time after which the paper reports the fixed model failing (C7: 1640 s).
+    kf_seed : int
+        Noise seed of the measurements of the constant-model KF (Fig. 13; C6).
     """
 
     regular: str = "DLC1"
@@ -105,13 +111,14 @@ class AnalysisConfig:
     welch_window: tuple[float, float] = (200.0, 1800.0)
     welch_nperseg: int = 16000
     response_window: tuple[float, float] = (1650.0, 1750.0)
-    forecast_start: float = 1600.0
+    forecast_start: float = 1685.0
     forecast_train: int = 600
     forecast_steps: int = 900
     forecast_rank: float | None = None
     fixed_start: float = 1600.0
     fixed_end: float = 1700.0
     fixed_split: float = 1640.0
+    kf_seed: int = 1685
 
     def __post_init__(self) -> None:
         if not (isinstance(self.rank, int) and 1 <= self.rank <= len(STATES)):
@@ -200,6 +207,44 @@ def _corr(a: np.ndarray, b: np.ndarray) -> float:
     a, b = a - a.mean(), b - b.mean()
     den = np.sqrt((a * a).sum() * (b * b).sum())
     return float((a * b).sum() / den) if den > 0 else float("nan")
+
+
+def _constant_model_kf(model, z: np.ndarray, u: np.ndarray, seed: int):
+    """The paper's Fig. 13 KF: constant (A, B), H = I, measurements z + 0.5 N(0, 1).
+
+    Parameters
+    ----------
+    model : DMDcModel
+        The constant rank-r model of the window (normalized units).
+    z : numpy.ndarray
+        (n, T) normalized true states of the window.
+    u : numpy.ndarray
+        (m, T) inputs.
+    seed : int
+        Noise seed.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        (T, n) truth, measurement and KF posterior, normalized units. Q is the covariance of
+        the model's one-step residuals on the window, R = 0.25 I, x_0 = y_0, P_0 = R.
+    """
+    from workbench.filters import PRESETS, AdaptiveKalmanFilter
+
+    n, t_len = z.shape
+    y = z + 0.5 * np.random.default_rng(seed).standard_normal(z.shape)
+    resid = z[:, 1:] - model.A @ z[:, :-1] - model.B @ u[:, :-1]
+    r = 0.25 * np.eye(n)
+    kf = AdaptiveKalmanFilter(
+        model.A, model.B, np.eye(n), PRESETS["kf"], x0=y[:, 0], P0=r, Q0=np.cov(resid), R0=r
+    )
+    est = np.empty((t_len, n))
+    est[0] = y[:, 0]
+    for k in range(1, t_len):
+        kf.predict(u[:, k - 1])
+        kf.update(y[:, k])
+        est[k] = kf.x
+    return z.T, y.T, est
 
 
 def paper_analysis(config: AnalysisConfig | None = None, source=None) -> xr.Dataset:
@@ -371,6 +416,11 @@ def paper_analysis(config: AnalysisConfig | None = None, source=None) -> xr.Data
         "1",
         "mean |error| / mean |truth| of the free run (relative to the value)",
     )
+
+    # Fig. 13 (C6): the plain KF on that constant model, H = I, sigma = 0.5
+    kf_truth, kf_meas, kf_est = _constant_model_kf(model, z, u, cfg.kf_seed)
+    for name, v in (("kf_truth", kf_truth), ("kf_meas", kf_meas), ("kf_est", kf_est)):
+        out[name] = (("t_rom", "channel"), v[:, idx], "1", f"{name[3:]}, normalized (Fig. 13)")
 
     # Figs. 12, 17 (C8): DMD forecasts after 600 training snapshots
     n_tr, n_pr = cfg.forecast_train, cfg.forecast_steps

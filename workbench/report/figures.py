@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from workbench.data.schema import units
+from workbench.data.schema import DT, units
 from workbench.report.document import Figure
 from workbench.report.inputs import PAPER_COMMAND, Inputs
 from workbench.report.select import (
@@ -717,7 +717,11 @@ def fig12_forecast_dlc1(inputs: Inputs, out_dir: Path) -> Figure:
 
 
 def fig13_kf(inputs: Inputs, out_dir: Path) -> Figure:
-    """Fig. 13: KF estimate, measurement and truth of heave, surge and pitch (S1, base point).
+    """Fig. 13: KF estimate, measurement and truth of heave, surge and pitch.
+
+    The paper's set-up when the analysis holds it (a plain KF on the constant rank-6 (A, B) of
+    DLC1 1685-1700 s, H = I, sigma = 0.5, turning points of the truth marked); else the
+    windowed-DMDc KF of the results on S1 (labelled so).
 
     Parameters
     ----------
@@ -730,6 +734,8 @@ def fig13_kf(inputs: Inputs, out_dir: Path) -> Figure:
     -------
     Figure
     """
+    if inputs.analysis is not None and "kf_est" in inputs.analysis.variables:
+        return _fig13_constant_model(inputs.analysis, out_dir)
     res = _results(inputs)
     sel = base(res)
     t, truth, est = _series(res, sel, "S1", ["measure", "kf"])
@@ -752,6 +758,40 @@ def fig13_kf(inputs: Inputs, out_dir: Path) -> Figure:
         f"Fig. 13: standard Kalman filter on the windowed-DMDc prior vs the noisy measurement and "
         f"the truth, {_sample_text(res, 'S1', t)}, {_describe(res, sel)}; physical units."
         + _source(res)
+    )
+    return _save(fig, out_dir, "fig13_kf", cap)
+
+
+def _fig13_constant_model(an: xr.Dataset, out_dir: Path) -> Figure:
+    """Fig. 13 on the paper's set-up (the analysis' constant-model KF), turning points marked."""
+    from workbench.report.tables import turning_point_errors
+
+    t = an["t_rom"].values
+    fig, ax = _new(3, 1, (9, 7.2), sharex=True)
+    for i, ch in enumerate(CHANNELS):
+        a = ax[i, 0]
+        tr, m, k = (an[v].sel(channel=ch).values for v in ("kf_truth", "kf_meas", "kf_est"))
+        idx, em, ek = turning_point_errors(tr, m, k)
+        a.plot(t, m, color=_COLORS["measure"], lw=0.7, alpha=0.6, label="measurement")
+        a.plot(t, tr, color="k", lw=1.4, label="truth")
+        a.plot(t, k, color=_COLORS["kf"], lw=1.1, label="KF estimate")
+        a.scatter(t[idx], tr[idx], s=14, color="tab:red", zorder=4, label="turning points")
+        a.set_ylabel(f"{_nice(ch)} (normalized)")
+        a.grid(alpha=0.3)
+        red = 100 * (1 - ek.mean() / em.mean()) if em.size else float("nan")
+        a.set_title(
+            f"{_nice(ch)}: turning-point |error| measurement {em.mean():.3f}, KF {ek.mean():.3f}"
+            f" ({red:.0f} % less; KF max {ek.max():.3f})",
+            fontsize=9,
+        )
+    _legend_top(fig, ax[0, 0])
+    ax[-1, 0].set(xlabel="time (s)", xlim=(t[0], t[-1]))
+    cap = (
+        f"Fig. 13 (the paper's set-up): standard Kalman filter with H = I on the constant "
+        f"rank-6 (A, B) of DLC1 {t[0]:.0f}-{t[-1] + DT:.0f} s, the states measured with white "
+        "noise of sigma = 0.5 (normalized units), Q the model's residual covariance, "
+        "R = 0.25 I; red dots: turning points of the truth, where C6 measures the peak error."
+        + _source(an)
     )
     return _save(fig, out_dir, "fig13_kf", cap)
 

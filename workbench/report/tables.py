@@ -16,7 +16,7 @@ import numpy as np
 import xarray as xr
 
 from workbench.data.cases import get_sample
-from workbench.data.schema import units
+from workbench.data.schema import DT, units
 from workbench.reference import paper
 from workbench.report.document import Table
 from workbench.report.inputs import PAPER_COMMAND, Inputs
@@ -489,8 +489,9 @@ def claims(inp: Inputs) -> Table:
     else:
         for cid in ("C2", "C3", "C4", "C5"):
             row(cid, "(frequency / ROM analyses)", "", na, "n.a.", "")
-    # C6: turning-point peak error, KF vs measurement (stored series of DLC1)
-    row(*_claim_c6(res, b, v["C6"]))
+    # C6: turning-point peak error, KF vs measurement: the paper's set-up (constant rank-6
+    # (A, B), DLC1 1685-1700 s, analysis), else the stored DLC1 series of the results
+    row(*(_claim_c6_analysis(an, v["C6"]) if _has(an, "kf_est") else _claim_c6(res, b, v["C6"])))
     # C7
     if an is not None:
         c = an["fixed_corr"].values
@@ -710,10 +711,74 @@ def _turbulent(sample: str) -> bool:
     return get_case(get_sample(sample).dlc).wind == "turbulent"
 
 
+def _has(ds: xr.Dataset | None, name: str) -> bool:
+    return ds is not None and name in ds.variables
+
+
+def turning_point_errors(truth: np.ndarray, meas: np.ndarray, est: np.ndarray):
+    """|error| of the measurement and of the estimate at the turning points of the truth.
+
+    Parameters
+    ----------
+    truth, meas, est : numpy.ndarray
+        (T,) one channel.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        Indices of the turning points (local extrema of the truth), and the absolute errors of
+        the measurement and of the estimate there.
+    """
+    from scipy.signal import find_peaks
+
+    idx = np.sort(np.concatenate([find_peaks(truth)[0], find_peaks(-truth)[0]]))
+    return idx, np.abs(meas[idx] - truth[idx]), np.abs(est[idx] - truth[idx])
+
+
+_C6 = "KF (H = I, sigma = 0.5) cuts the turning-point peak error by 73.2 %; max < 0.15"
+
+
+def _claim_c6_analysis(an: xr.Dataset, ref: dict) -> list:
+    """C6 on the paper's own set-up: the constant-model KF of the analysis (Fig. 13)."""
+    e_m, e_k = [], []
+    for c in ("PtfmHeave", "PtfmSurge", "PtfmPitch"):
+        t, m, k = (an[v].sel(channel=c).values for v in ("kf_truth", "kf_meas", "kf_est"))
+        _, em, ek = turning_point_errors(t, m, k)
+        e_m.append(em)
+        e_k.append(ek)
+    em, ek = np.concatenate(e_m), np.concatenate(e_k)
+    red, mx = 1 - ek.mean() / em.mean(), float(ek.max())
+    win = "-".join(f"{x:.0f}" for x in (an["t_rom"].values[0], an["t_rom"].values[-1] + DT))
+    return [
+        "C6",
+        _C6,
+        "73.2 %; < 0.15",
+        f"{100 * red:.1f} %; max {mx:.3f} (DLC1 {win} s, KF on the constant rank-"
+        f"{_settings_of(an).get('rank', 6)} (A, B), heave/surge/pitch, normalized units)",
+        _agree(100 * red > ref["reduction_pct"] - 10, mx < ref["max_error"]),
+        "analysis: kf_truth, kf_meas, kf_est",
+    ]
+
+
+def _settings_of(an: xr.Dataset) -> dict:
+    import json
+
+    try:
+        out = json.loads(str(an.attrs.get("settings", "{}")))
+    except ValueError:
+        import ast
+
+        try:
+            out = ast.literal_eval(str(an.attrs.get("settings", "{}")))
+        except (ValueError, SyntaxError):
+            out = {}
+    return out if isinstance(out, dict) else {}
+
+
 def _claim_c6(res: xr.Dataset, b: dict, ref: dict) -> list:
     from scipy.signal import find_peaks
 
-    claim = "KF (H = I, sigma = 0.5) cuts the turning-point peak error by 73.2 %; max < 0.15"
+    claim = _C6
     ds = at(res, b)
     if "estimate" not in ds:
         return ["C6", claim, "73.2 %; < 0.15", "no series stored", "n.a.", ""]
