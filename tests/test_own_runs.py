@@ -7,6 +7,7 @@ shared DLC1 run written as an OpenFAST text file.
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -105,14 +106,26 @@ def test_a_case_file_names_samples_and_groups(runs, tmp_path):
             "data.cases=mine.csv",
             "case.samples=all",
             "case.segment_s=10",
-            "save=false",
         ],
         capture_output=True,
         text=True,
         timeout=300,
+        env={**os.environ, "WORKBENCH_EXPERIMENTS_DIR": str(tmp_path / "exp")},
     )
     assert p.returncode == 0, p.stderr
     assert "early" in p.stdout and "other" in p.stdout
+    # a report from those results, in a process that knows nothing of the folder
+    (result,) = (tmp_path / "exp").rglob("result.nc")
+    out = tmp_path / "report"
+    r = subprocess.run(
+        [sys.executable, "-m", "workbench.report", str(result), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    md = (out / "index.md").read_text()
+    assert "| early | case_017 | your own run |" in md and "Table 4" in md  # listed as absent
 
 
 @pytest.mark.parametrize(

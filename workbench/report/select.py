@@ -279,3 +279,43 @@ def common_samples(results: xr.Dataset, sels: list[dict], estimator: str) -> lis
         return []
     keep = set.intersection(*sets)
     return [str(s) for s in np.atleast_1d(results["sample"].values) if str(s) in keep]
+
+
+def sample_meta(results: xr.Dataset, sample: str) -> dict:
+    """What the report says about a sample, from the results themselves where they hold it.
+
+    Results of your own runs carry their group (``dlc``), segment and window as coordinates;
+    the paper's samples add the paper's window statistics. Works in a process where the
+    catalogue of the runs is not active (the report reads files only).
+
+    Parameters
+    ----------
+    results : xarray.Dataset
+        Estimation results.
+    sample : str
+        Sample id.
+
+    Returns
+    -------
+    dict
+        ``dlc``, ``segment``, ``t_start``, ``t_end``, ``paper`` (the paper's statistics, {} for
+        your own runs) and ``is_paper``.
+    """
+    from workbench.data.cases import paper_catalogue
+
+    own = results.attrs.get("catalogue", "paper") != "paper"
+    smp = None if own else paper_catalogue().samples.get(sample)
+
+    def coord(name):
+        if name in results.coords and "sample" in results[name].dims:
+            return results[name].sel(sample=sample).values.item()
+        return None
+
+    return {
+        "dlc": str(coord("dlc") or (smp.dlc if smp else "")),
+        "segment": str(coord("segment") or (smp.segment if smp else "")),
+        "t_start": float(coord("segment_start_s") or (smp.t_start if smp else float("nan"))),
+        "t_end": float(coord("segment_end_s") or (smp.t_end if smp else float("nan"))),
+        "paper": dict(smp.paper) if smp else {},
+        "is_paper": smp is not None,
+    }

@@ -15,7 +15,6 @@ import json
 import numpy as np
 import xarray as xr
 
-from workbench.data.cases import get_sample
 from workbench.data.schema import DT, units
 from workbench.reference import paper
 from workbench.report.document import Table
@@ -28,6 +27,7 @@ from workbench.report.select import (
     overall,
     points_with,
     primary,
+    sample_meta,
     sensitivity,
     setting,
 )
@@ -81,8 +81,8 @@ def table1(inp: Inputs) -> Table:
     has = "input_mean" in ds
     rows = []
     for s in _samples(ds):
-        smp = get_sample(s)
-        p = smp.paper
+        smp = sample_meta(res, s)
+        p = smp["paper"]
         ours = [float("nan")] * 4
         if has:
             m = ds["input_mean"].sel(sample=s)
@@ -93,14 +93,14 @@ def table1(inp: Inputs) -> Table:
                 _f(m.sel(input="Wave1Elev")),
                 _f(sd.sel(input="Wave1Elev")),
             ]
-        case = get_case_row(smp.dlc)
+        case = get_case_row(smp["dlc"]) if smp["is_paper"] else "your own run"
         rows.append(
             [
                 s,
-                smp.dlc,
+                smp["dlc"],
                 case,
-                smp.segment,
-                f"{smp.t_start:.0f}-{smp.t_end:.0f}",
+                smp["segment"],
+                f"{smp['t_start']:.0f}-{smp['t_end']:.0f}",
                 p.get("paper_vel_mean"),
                 ours[0],
                 p.get("paper_vel_std"),
@@ -254,7 +254,7 @@ def table3(inp: Inputs) -> Table:
         rows.append(
             [
                 s,
-                str(get_sample(s).dlc),
+                sample_meta(res, s)["dlc"],
                 r.get("measure"),
                 vals[0],
                 r.get("dmd"),
@@ -377,8 +377,6 @@ def _same_protocol(res: xr.Dataset, b: dict, prim: str) -> dict:
     Returns ``{estimator: DataArray}`` for the primary and the plain KF, {} when the results
     hold no truth-protocol point (or the base is one).
     """
-    from workbench.report.select import points_with, setting
-
     if not b or setting(res, b, "protocol") == "truth":
         return {}
     keep = {k: setting(res, b, k) for k in ("rank", "window", "model") if f"run_{k}" in res}
@@ -566,7 +564,7 @@ def claims(inp: Inputs) -> Table:
     if k.size:
         i = int(np.argmin(k.values))
         dmd = overall(res, b, "dmd_prior")
-        turb = [s for s in map(str, dmd["sample"].values) if _turbulent(s)]
+        turb = [s for s in map(str, dmd["sample"].values) if _turbulent(res, s)]
         dm = dmd.sel(sample=turb) if turb else dmd
         spread = f" +/- {float(dm.std()):.3f}" if dm.size > 1 else " (one sample: no spread)"
         whole = k.size >= 32  # the claim is a statement over the whole matrix
@@ -705,10 +703,11 @@ def _claim_c11(ds: xr.Dataset, prim: str, ref: dict) -> list:
     return [ours, verdict, "results: error_share"]
 
 
-def _turbulent(sample: str) -> bool:
+def _turbulent(res: xr.Dataset, sample: str) -> bool:
     from workbench.data.cases import get_case
 
-    return get_case(get_sample(sample).dlc).wind == "turbulent"
+    meta = sample_meta(res, sample)
+    return meta["is_paper"] and get_case(meta["dlc"]).wind == "turbulent"
 
 
 def _has(ds: xr.Dataset | None, name: str) -> bool:
@@ -782,7 +781,7 @@ def _claim_c6(res: xr.Dataset, b: dict, ref: dict) -> list:
     ds = at(res, b)
     if "estimate" not in ds:
         return ["C6", claim, "73.2 %; < 0.15", "no series stored", "n.a.", ""]
-    dl1 = [s for s in _samples(ds) if get_sample(s).dlc == "DLC1"]
+    dl1 = [s for s in _samples(ds) if sample_meta(res, s)["dlc"] == "DLC1"]
     for s in dl1:
         tr = ds["truth"].sel(sample=s)
         if not np.isfinite(tr.values).any():
