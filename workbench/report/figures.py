@@ -984,20 +984,26 @@ def fig18_ranks(inputs: Inputs, out_dir: Path) -> Figure:
         a.plot(t, got[0][4][0, :, i], color="0.6", lw=0.6, alpha=0.45, label="measurement")
         a.plot(t, truth[:, i], color="k", lw=1.5, label="truth")
         rms = []
-        for r, _, tr, tt, est in got:
-            a.plot(tr, est[1, :, i], lw=1.0, color=colors.get(r), label=f"rank {r}", alpha=0.85)
+        for j, (r, _, tr, tt, est) in enumerate(got):
+            style = ("--", "-.", "-")[j % 3] if j < len(got) - 1 else "-"
+            a.plot(
+                tr, est[1, :, i], lw=1.1, ls=style, color=colors.get(r), label=f"rank {r}", alpha=0.9
+            )
             rms.append(f"rank {r} {np.sqrt(np.nanmean((est[1, :, i] - tt[:, i]) ** 2)):.3g}")
         a.set_title(f"{_nice(ch)} RMS error ({units(ch)}): {', '.join(rms)}", fontsize=9)
         a.set_ylabel(_ylabel(ch))
         a.grid(alpha=0.3)
     _legend_top(fig, ax[0, 0])
-    ax[-1, 0].set(xlabel="time (s)", xlim=(t[0], t[-1]))
+    view = min(t[-1], t[0] + 15.0)  # 15 s: the ranks' lines are told apart
+    ax[-1, 0].set(xlabel="time (s)", xlim=(t[0], view))
     miss = f" Ranks without stored series skipped: {skipped}." if skipped else ""
     cap = (
         f"Fig. 18: {_label(prim)} estimates (W-DMDc prior) at ranks "
         f"{', '.join(str(g[0]) for g in got)} vs the truth and the noisy measurement (faint), "
-        f"{_sample_text(res, 'S5', t)}; other settings as {_describe(res, got[-1][1])}; "
-        f"physical units.{miss}" + _source(res)
+        f"{_sample_text(res, 'S5', t)}, drawn over its first {view - t[0]:.0f} s (RMS errors "
+        f"over the whole segment); other settings as {_describe(res, got[-1][1])}; physical "
+        "units. The paper draws 1600-1700 s of its record; the stored series are the samples' "
+        f"40 s analysis segments.{miss}" + _source(res)
     )
     return _save(fig, out_dir, "fig18_ranks", cap)
 
@@ -1022,14 +1028,22 @@ def fig19_errors(inputs: Inputs, out_dir: Path) -> Figure:
     for i, ch in enumerate(CHANNELS):
         a = ax[i, 0]
         a.axhline(0, color="k", lw=0.7)
-        rms = []
+        t0_, tr0, est0 = got[0][2], got[0][3], got[0][4]
+        em = est0[0, :, i] - tr0[:, i]  # the raw measurement's error: the reference
+        a.plot(t0_, em, color="0.75", lw=0.6, label="measurement", zorder=0)
+        rms = [f"measurement {np.sqrt(np.nanmean(em**2)):.3g}"]
+        errs = []
         for r, sel, t, truth, est in got:
             e = est[1, :, i] - truth[:, i]
+            errs.append(e)
             rms.append(f"rank {r} {np.sqrt(np.nanmean(e**2)):.3g}")
-            a.plot(t, e, lw=0.9, color=colors.get(r), label=f"rank {r}", alpha=0.8)
+            style = "-" if r == got[-1][0] else "--"
+            a.plot(t, e, lw=0.9, ls=style, color=colors.get(r), label=f"rank {r}", alpha=0.85)
             sd = _std_series(res, sel, "S5", prim)
             if sd is not None:  # the filter's own +-2 sigma
                 a.fill_between(t, -2 * sd[:, i], 2 * sd[:, i], color=colors.get(r), alpha=0.12)
+        if len(errs) == 2 and errs[0].shape == errs[1].shape:  # how far apart the ranks are
+            rms.append(f"difference {np.sqrt(np.nanmean((errs[0] - errs[1]) ** 2)):.2g}")
         a.set_title(f"{_nice(ch)} RMS error ({units(ch)}): {', '.join(rms)}", fontsize=9)
         a.set_ylabel(f"{_nice(ch)} error ({units(ch)})")
         a.grid(alpha=0.3)
@@ -1041,8 +1055,9 @@ def fig19_errors(inputs: Inputs, out_dir: Path) -> Figure:
         f"Fig. 19: estimation error ({_label(prim)} estimate - truth) at ranks "
         f"{', '.join(str(g[0]) for g in got)}, {_sample_text(res, 'S5', t)}; other settings as "
         f"{_describe(res, got[-1][1])}; physical units; shaded: the filter's own +-2 sigma "
-        f"(estimate_std), which a consistent filter's error leaves 4.6 % of the time.{miss}"
-        + _source(res)
+        f"(estimate_std), which a consistent filter's error leaves 4.6 % of the time; grey: the "
+        "raw measurement's error, the reference. The paper draws 1600-1700 s of its record; "
+        f"the stored series are the samples' 40 s analysis segments.{miss}" + _source(res)
     )
     return _save(fig, out_dir, "fig19_errors", cap)
 
