@@ -986,9 +986,8 @@ def fig18_ranks(inputs: Inputs, out_dir: Path) -> Figure:
         rms = []
         for j, (r, _, tr, tt, est) in enumerate(got):
             style = ("--", "-.", "-")[j % 3] if j < len(got) - 1 else "-"
-            a.plot(
-                tr, est[1, :, i], lw=1.1, ls=style, color=colors.get(r), label=f"rank {r}", alpha=0.9
-            )
+            kw = {"lw": 1.1, "ls": style, "color": colors.get(r), "alpha": 0.9}
+            a.plot(tr, est[1, :, i], label=f"rank {r}", **kw)
             rms.append(f"rank {r} {np.sqrt(np.nanmean((est[1, :, i] - tt[:, i]) ** 2)):.3g}")
         a.set_title(f"{_nice(ch)} RMS error ({units(ch)}): {', '.join(rms)}", fontsize=9)
         a.set_ylabel(_ylabel(ch))
