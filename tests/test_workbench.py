@@ -111,7 +111,7 @@ def test_each_sweep_expands_to_the_expected_jobs(sweep):
 def test_paper_sweep_points_and_command_line_combination():
     jobs = expand("paper")
     points = [j[0].split("=")[1] for j in jobs]
-    assert len(points) == 14 and {"rank3", "rank4", "rank6", "rank8", "truth"} <= set(points)
+    assert len(points) == 18 and {"rank3", "rank4", "rank6", "rank8", "truth"} <= set(points)
     assert "figures" in points  # the paper analyses (analysis.nc)
     assert set(points) == {f.stem for f in (CONF / "point").glob("*.yaml")}
     combo = expand("rank", ["model.window=50,100,200"])

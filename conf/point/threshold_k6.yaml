@@ -1,0 +1,10 @@
+# @package _global_
+# Paper point: threshold-triggered refresh with k = 6 (the sensitivity to k, beside the
+# paper's k = 3 of point `threshold`), segment-A samples.
+case:
+  name: segments_A
+  samples: "segments:A"
+model:
+  refresh: threshold
+filter:
+  threshold_k: 6.0
