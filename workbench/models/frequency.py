@@ -91,7 +91,7 @@ def welch(
     Parameters
     ----------
     x : numpy.ndarray
-        (N,) signal.
+        (..., N) signal(s): time on the last axis, any leading axes estimated at once.
     fs : float
         Sampling frequency, Hz.
     nperseg : int
@@ -102,21 +102,21 @@ def welch(
     Returns
     -------
     (numpy.ndarray, numpy.ndarray)
-        Frequencies f (Hz) and the PSD (units of x squared per Hz).
+        Frequencies f (Hz) and the (..., nfft // 2 + 1) PSD (units of x squared per Hz).
     """
     x = np.asarray(x, float)
-    nperseg = int(min(nperseg, x.size))
+    nperseg = int(min(nperseg, x.shape[-1]))
     nfft = int(nfft or nperseg)
     if nperseg < 1 or nfft < nperseg:
         raise ConfigError(f"Welch needs 1 <= nperseg <= nfft, got {nperseg} and {nfft}.")
     win = np.hanning(nperseg + 1)[:-1]  # periodic Hann (scipy's get_window("hann"))
     step = nperseg - nperseg // 2
-    starts = np.arange(0, x.size - nperseg + 1, step)
-    seg = x[starts[:, None] + np.arange(nperseg)]
-    seg = (seg - seg.mean(axis=1, keepdims=True)) * win
-    p = np.abs(np.fft.rfft(seg, nfft, axis=1)) ** 2 / (fs * np.sum(win**2))
-    p[:, 1 : nfft // 2 + (nfft % 2)] *= 2.0  # one-sided: every bin but DC (and Nyquist)
-    return np.fft.rfftfreq(nfft, 1.0 / fs), p.mean(axis=0)
+    starts = np.arange(0, x.shape[-1] - nperseg + 1, step)
+    seg = x[..., starts[:, None] + np.arange(nperseg)]  # (..., segments, nperseg)
+    seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
+    p = np.abs(np.fft.rfft(seg, nfft, axis=-1)) ** 2 / (fs * np.sum(win**2))
+    p[..., 1 : nfft // 2 + (nfft % 2)] *= 2.0  # one-sided: every bin but DC (and Nyquist)
+    return np.fft.rfftfreq(nfft, 1.0 / fs), p.mean(axis=-2)
 
 
 def welch_peak(signal: np.ndarray, dt: float, nperseg: int) -> float:
