@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from workbench.errors import ConfigError
 from workbench.models._checks import as_snapshots, check_dt
@@ -111,10 +112,10 @@ def welch(
         raise ConfigError(f"Welch needs 1 <= nperseg <= nfft, got {nperseg} and {nfft}.")
     win = np.hanning(nperseg + 1)[:-1]  # periodic Hann (scipy's get_window("hann"))
     step = nperseg - nperseg // 2
-    starts = np.arange(0, x.shape[-1] - nperseg + 1, step)
-    seg = x[..., starts[:, None] + np.arange(nperseg)]  # (..., segments, nperseg)
+    seg = sliding_window_view(x, nperseg, axis=-1)[..., ::step, :]  # (..., segments, nperseg)
     seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
-    p = np.abs(np.fft.rfft(seg, nfft, axis=-1)) ** 2 / (fs * np.sum(win**2))
+    spec = np.fft.rfft(seg, nfft, axis=-1)
+    p = (spec.real**2 + spec.imag**2) / (fs * np.sum(win**2))  # |.|^2 without a square root
     p[..., 1 : nfft // 2 + (nfft % 2)] *= 2.0  # one-sided: every bin but DC (and Nyquist)
     return np.fft.rfftfreq(nfft, 1.0 / fs), p.mean(axis=-2)
 
