@@ -113,9 +113,12 @@ def welch(
     win = np.hanning(nperseg + 1)[:-1]  # periodic Hann (scipy's get_window("hann"))
     step = nperseg - nperseg // 2
     seg = sliding_window_view(x, nperseg, axis=-1)[..., ::step, :]  # (..., segments, nperseg)
-    seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
+    seg = seg - seg.mean(axis=-1, keepdims=True)
+    seg *= win
     spec = np.fft.rfft(seg, nfft, axis=-1)
-    p = (spec.real**2 + spec.imag**2) / (fs * np.sum(win**2))  # |.|^2 without a square root
+    p = spec.real**2  # |.|^2 without a square root, in place
+    p += spec.imag**2
+    p /= fs * np.sum(win**2)
     p[..., 1 : nfft // 2 + (nfft % 2)] *= 2.0  # one-sided: every bin but DC (and Nyquist)
     return np.fft.rfftfreq(nfft, 1.0 / fs), p.mean(axis=-2)
 
