@@ -7,7 +7,8 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from workbench.data import DT
+from workbench.data import DT, STATES
+from workbench.estimate.scores import DEL_CHANNELS, spectral_scores
 from workbench.metrics import (
     BANDS,
     band_power,
@@ -57,6 +58,43 @@ def test_the_low_band_is_unresolved_on_a_short_segment():
     err, _ = psd_errors(1.1 * x, x, FS)
     assert np.isnan(err[0, BAND.index("low")])
     np.testing.assert_allclose(err[0, 1:], 1.21 - 1)  # power scales with the square
+
+
+def synthetic(n_samples=2, n_est=3, steps=1600, seed=0):
+    """(S, T, 16) truth and (S, M, T, 16) estimates equal to it."""
+    truth = np.stack(
+        [
+            np.stack([broadband(steps, seed + 16 * s + c) for c in range(16)], -1)
+            for s in range(n_samples)
+        ]
+    )
+    return truth, np.repeat(truth[:, None], n_est, axis=1)
+
+
+def test_an_exact_estimate_has_no_spectral_error_and_the_truths_fatigue_load():
+    truth, est = synthetic()
+    sc = spectral_scores(est, truth, np.ones(16, bool))
+    disp = slice(0, 8)
+    np.testing.assert_allclose(sc["psd_band"][:, :, disp], 0.0, atol=1e-12)
+    np.testing.assert_allclose(sc["psd_log"][:, :, disp], 0.0, atol=1e-12)
+    cols = [STATES.index(c) for c in DEL_CHANNELS]
+    np.testing.assert_allclose(sc["del_ratio"][..., cols], 1.0, rtol=1e-12)
+    # velocities get no PSD score, channels outside DEL_CHANNELS no DEL ratio
+    assert np.isnan(sc["psd_band"][:, :, 8:]).all() and np.isnan(sc["psd_log"][:, :, 8:]).all()
+    assert np.isnan(np.delete(sc["del_ratio"], cols, axis=-1)).all()
+
+
+def test_an_estimate_that_is_not_a_number_or_a_channel_unmeasured_gets_nan():
+    truth, est = synthetic()
+    measured = np.ones(16, bool)
+    k = STATES.index("TTDspFA")
+    measured[k] = False  # the raw measurement's column stays finite: NaN all the same
+    est[1, 2, 700, k] = np.nan  # estimator 2 lost on sample 1
+    sc = spectral_scores(est, truth, measured)
+    for name in ("psd_band", "psd_log", "del_ratio"):
+        a = sc[name]
+        assert np.isnan(a[:, 0, k]).all() and np.isnan(a[1, 2, k]).all(), name
+        assert np.isfinite(a[0, 1:, k]).all() and np.isfinite(a[1, 1, k]).all(), name
 
 
 def test_a_smoothed_estimate_underestimates_the_fatigue_load_and_the_high_band():
@@ -138,3 +176,32 @@ def test_the_del_agrees_with_pcrunch():
     # pCrunch classifies into 256 load levels and closes the residue (we count it as halves)
     theirs = FatigueParams(slope=4.0).compute_del(y, n * DT, bins=2000)
     assert ours == pytest.approx(theirs, rel=0.01)
+
+
+@pytest.fixture(scope="module")
+def s5():
+    from workbench.estimate import EstimationConfig, estimate
+
+    return estimate("S5", EstimationConfig(segment_s=10.0, keep_series=False))
+
+
+def test_an_estimation_result_holds_the_spectral_and_fatigue_scores(s5):
+    assert s5["psd_band_error"].dims == ("sample", "estimator", "variable", "band")
+    for name in ("psd_log_error", "del_ratio"):
+        assert s5[name].dims == ("sample", "estimator", "variable")
+    assert list(s5["band"].values) == BAND and s5["band_lo"].attrs["units"] == "Hz"
+    np.testing.assert_array_equal(s5["band_lo"], [lo for lo, _ in BANDS.values()])
+    np.testing.assert_array_equal(s5["band_hi"], [hi for _, hi in BANDS.values()])
+    attrs = s5["del_ratio"].attrs
+    assert attrs["wohler_exponent"] == 4.0 and attrs["equivalent_cycles"] == pytest.approx(10.0)
+    kf = {"sample": "S5", "estimator": "kf"}
+    disp = [v for v in STATES if not v.endswith("_dot")]
+    err = s5["psd_band_error"].sel(kf).sel(variable=disp)
+    assert np.isfinite(err.sel(band=["wave", "high"])).all()
+    assert np.isnan(err.sel(band="low")).all()  # 10 s: the low band is below the resolution
+    assert np.isfinite(s5["psd_log_error"].sel(kf).sel(variable=disp)).all()
+    ratio = s5["del_ratio"].sel(kf).sel(variable=list(DEL_CHANNELS))
+    assert np.isfinite(ratio).all() and (ratio > 0).all()
+    # the raw measurement is scored too: its sensor noise adds cycles, the filter removes most
+    meas = s5["del_ratio"].sel(sample="S5", estimator="measure").sel(variable=list(DEL_CHANNELS))
+    assert (meas > 1).all() and (abs(ratio - 1) < abs(meas - 1)).all()

@@ -18,7 +18,8 @@ from workbench.data import DT, STATES, get_sample
 from workbench.data.schema import INPUTS, units
 from workbench.estimate.config import OPTIMISTIC
 from workbench.estimate.diagnostics import DIAGNOSTICS, chi2_band
-from workbench.estimate.scores import GROUPS, Scores
+from workbench.estimate.scores import DEL_CHANNELS, GROUPS, Scores
+from workbench.metrics import BANDS, LOG_BAND, WOHLER_M
 
 SCALED = {"units": "1", "scaling": "per-channel z-score of the noisy segment measurements"}
 
@@ -116,6 +117,13 @@ def _coords(out: Outcome, cfg, ids: list[str]) -> dict:
                 "states, the measured displacement channels (Kalman/Measure)"
             },
         ),
+        "band": (
+            "band",
+            list(BANDS),
+            {"long_name": "frequency band: platform resonances, wave frequency, above"},
+        ),
+        "band_lo": ("band", [lo for lo, _ in BANDS.values()], {"units": "Hz"}),
+        "band_hi": ("band", [hi for _, hi in BANDS.values()], {"units": "Hz"}),
         "input": ("input", list(INPUTS), {"long_name": "model input"}),
         "input_units": ("input", [units(v) for v in INPUTS], {"long_name": "unit of the input"}),
         "horizon": (
@@ -230,6 +238,7 @@ def _variables(out: Outcome, cfg) -> dict:
             {"units": "rad/s", "long_name": "Welch peak of heave"},
         ),
     }
+    dv.update(_spectral_variables(sc, out.truth.shape[1] * DT))
     if out.coverage is not None:
         dv["coverage_2sigma"] = (
             ("sample", "estimator", "variable"),
@@ -262,6 +271,52 @@ def _variables(out: Outcome, cfg) -> dict:
             "correlated steps widen it",
         )
     return dv
+
+
+def _spectral_variables(sc: Scores, seconds: float) -> dict:
+    """The PSD band errors, RMS log PSD ratio and DEL ratio (:func:`spectral_scores`)."""
+    nan_where = "NaN where the estimate is not finite at every step or the channel unmeasured"
+    lo, hi = BANDS["low"]
+    return {
+        "psd_band_error": (
+            ("sample", "estimator", "variable", "band"),
+            sc.psd_band,
+            {
+                "units": "1",
+                "long_name": "relative error of the band power of the estimate's PSD: "
+                "(P_est - P_truth) / P_truth, 8 displacement channels",
+                "comment": f"P: band integral of the segment's periodogram (Welch, one Hann "
+                f"segment of the whole {seconds:g} s, zero-padded twice): resolution "
+                f"{1 / seconds:.3g} Hz, so the low band ({lo:g}-{hi:g} Hz) spans only "
+                f"{(hi - lo) * seconds:.1f} independent bins (NaN: none); {nan_where}",
+            },
+        ),
+        "psd_log_error": (
+            ("sample", "estimator", "variable"),
+            sc.psd_log,
+            {
+                "units": "1",
+                "long_name": f"RMS over {LOG_BAND[0]:g}-{LOG_BAND[1]:g} Hz of "
+                "log10(PSD_est / PSD_truth), 8 displacement channels",
+                "comment": "dominated by the frequencies where the truth has little power "
+                f"(an estimate's noise floor above it counts in decades); {nan_where}",
+            },
+        ),
+        "del_ratio": (
+            ("sample", "estimator", "variable"),
+            sc.del_ratio,
+            {
+                "units": "1",
+                "long_name": "damage-equivalent load of the estimate / that of the truth "
+                f"(rainflow, ASTM E1049; channels {', '.join(DEL_CHANNELS)})",
+                "wohler_exponent": WOHLER_M,
+                "equivalent_cycles": seconds,
+                "comment": "DEL = (sum_i n_i S_i^m / N_eq)^(1/m), full cycles n_i = 1, the "
+                "residue's half cycles 0.5, N_eq = the segment's duration in s (1 Hz); "
+                f"< 1: the estimate underestimates the fatigue load (smoothing); {nan_where}",
+            },
+        ),
+    }
 
 
 def _series(dv: dict, coords: dict, out: Outcome, cfg, ids: list[str]) -> None:

@@ -3,6 +3,10 @@
 All on the estimates of the analysis segment in scaled units; physical RMSE by the scaler's
 standard deviations. An estimate that stopped being a number (a filter that diverged to NaN)
 has no RMSE: a mean over the steps before it would flatter it.
+
+Beside them, the spectral and fatigue scores (:func:`spectral_scores`): the error of the
+estimate's power per frequency band and the ratio of its damage-equivalent load to the
+truth's; unit-free, so scaled units serve.
 """
 
 from __future__ import annotations
@@ -12,11 +16,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench.baselines.naive import NAIVE
-from workbench.data import STATES
+from workbench.data import DT, STATES
 from workbench.data.schema import DISPLACEMENTS
-from workbench.metrics import error_share, overall_rmse, rmse
+from workbench.metrics import (
+    BANDS,
+    damage_equivalent_load,
+    error_share,
+    overall_rmse,
+    psd_errors,
+    rmse,
+)
 
 N_DISP = len(DISPLACEMENTS)
+#: Channels of the damage-equivalent load ratio: those whose cycles are structural loads
+#: (surge: the mooring lines; pitch: the tower base; TTDspFA: the tower's bending).
+DEL_CHANNELS = ("PtfmSurge", "PtfmPitch", "TTDspFA")
 
 
 @dataclass
@@ -35,6 +49,9 @@ class Scores:
         (S, M) overall RMSE over the measured displacements / the raw measurement's.
     diverged : list of dict
         Estimates no better than the segment mean (:func:`diverged_estimates`).
+    psd_band, psd_log, del_ratio : numpy.ndarray
+        (S, M, 16, len(BANDS)), (S, M, 16) and (S, M, 16) spectral and fatigue scores
+        (:func:`spectral_scores`).
     """
 
     rmse: np.ndarray
@@ -43,6 +60,9 @@ class Scores:
     shares: np.ndarray
     ratio: np.ndarray
     diverged: list
+    psd_band: np.ndarray
+    psd_log: np.ndarray
+    del_ratio: np.ndarray
 
 
 def score(
@@ -99,7 +119,47 @@ def score(
         shares=shares,
         ratio=ratio_to_measure(overall[..., 2]),
         diverged=diverged_estimates(overall, truth, methods, ids),
+        **spectral_scores(est, truth, measured),
     )
+
+
+def spectral_scores(est: np.ndarray, truth: np.ndarray, measured: np.ndarray) -> dict:
+    """PSD band errors, RMS log PSD ratio and DEL ratio of every estimate against the truth.
+
+    The PSD scores cover the 8 displacement channels (:func:`workbench.metrics.psd_errors`,
+    bands :data:`~workbench.metrics.BANDS`), the DEL ratio those of :data:`DEL_CHANNELS`
+    (:func:`workbench.metrics.damage_equivalent_load`, N_eq = the segment's duration in
+    seconds); NaN on the other channels, where an estimate is not finite at every step of
+    the segment, and on the channels the raw measurement (estimator 0) does not measure.
+
+    Parameters
+    ----------
+    est : numpy.ndarray
+        (S, M, T, 16) estimates, scaled.
+    truth : numpy.ndarray
+        (S, T, 16) true states, scaled.
+    measured : numpy.ndarray
+        (16,) bool, measured states.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        ``psd_band`` (S, M, 16, len(BANDS)), ``psd_log`` (S, M, 16), ``del_ratio`` (S, M, 16).
+    """
+    s_, m_, t_, n = est.shape
+    band = np.full((s_, m_, n, len(BANDS)), np.nan)
+    log, ratio = np.full((s_, m_, n), np.nan), np.full((s_, m_, n), np.nan)
+    cols, n_eq = np.array([STATES.index(c) for c in DEL_CHANNELS]), t_ * DT
+    for i in range(s_):  # one sample at a time (bounded temporaries)
+        e, t = est[i, ..., :N_DISP], truth[i, :, :N_DISP]
+        band[i, :, :N_DISP], log[i, :, :N_DISP] = psd_errors(e, t, 1.0 / DT)
+        ref = damage_equivalent_load(truth[i][:, cols], n_eq)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d = damage_equivalent_load(est[i][..., cols], n_eq) / ref
+        ratio[i][:, cols] = np.where(ref > 0, d, np.nan)
+    off = ~np.asarray(measured, bool)  # no measurement, nothing to score
+    band[:, 0, off], log[:, 0, off], ratio[:, 0, off] = np.nan, np.nan, np.nan
+    return {"psd_band": band, "psd_log": log, "del_ratio": ratio}
 
 
 #: The channel groups of ``rmse_overall``.
