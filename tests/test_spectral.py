@@ -205,3 +205,25 @@ def test_an_estimation_result_holds_the_spectral_and_fatigue_scores(s5):
     # the raw measurement is scored too: its sensor noise adds cycles, the filter removes most
     meas = s5["del_ratio"].sel(sample="S5", estimator="measure").sel(variable=list(DEL_CHANNELS))
     assert (meas > 1).all() and (abs(ratio - 1) < abs(meas - 1)).all()
+
+
+def test_the_report_table_reads_the_scores_back(s5, tmp_path):
+    from workbench.errors import DataError
+    from workbench.report.inputs import load_inputs
+    from workbench.report.spectral import spectral_table
+
+    s5.to_netcdf(tmp_path / "result.nc")
+    t = spectral_table(load_inputs([tmp_path / "result.nc"]))
+    assert t.name == "spectral" and len(t.columns) == 1 + len(BANDS) + len(DEL_CHANNELS)
+    assert len(t.rows) == s5.sizes["estimator"] and t.rows[0][0] == "Measure"
+    kf = next(r for r in t.rows if r[0] == "KF")
+    sel = {"sample": "S5", "estimator": "kf", "variable": "TTDspFA"}
+    assert np.isnan(kf[1])  # a 10 s segment does not resolve the low band: an empty cell
+    assert kf[2] == pytest.approx(abs(float(s5["psd_band_error"].sel(sel).sel(band="wave"))))
+    col = t.columns.index("DEL ratio TTDspFA")
+    assert kf[col] == pytest.approx(float(s5["del_ratio"].sel(sel)))
+    assert "m = 4," in t.notes and "< 1 = it underestimates" in t.notes
+    # results of a version without the scores: the build fails naming the variable
+    s5.drop_vars("psd_band_error").to_netcdf(tmp_path / "old.nc")
+    with pytest.raises(DataError, match="psd_band_error"):
+        spectral_table(load_inputs([tmp_path / "old.nc"]))

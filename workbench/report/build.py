@@ -82,6 +82,7 @@ from workbench.report import tables as T
 from workbench.report.document import Document, Figure, Table
 from workbench.report.inputs import PAPER_COMMAND, Inputs, MissingInput, load_inputs, reading
 from workbench.report.select import base, describe_base, primary
+from workbench.report.spectral import spectral_table
 from workbench.results import now_iso
 
 #: Paper figures in the order of the paper (file stems of workbench.report.figures).
@@ -505,6 +506,7 @@ def _document(inp: Inputs, out: Path, title, say) -> tuple[Document, list[dict]]
             doc.add(by_name[name])
     # ------------------------------------------------------------ beyond the paper
     doc.h(2, "2. Beyond the paper")
+    _add(doc, skipped, "spectral and fatigue metrics", lambda: spectral_table(inp))
     doc.h(3, "Sensitivity to rank, window, alpha and the refresh threshold")
     for name in ("rank", "window", "alpha", "threshold"):
         if f"sens_{name}" in by_name:
