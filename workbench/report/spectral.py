@@ -12,7 +12,7 @@ import numpy as np
 import xarray as xr
 
 from workbench.report.document import Table
-from workbench.report.inputs import Inputs
+from workbench.report.inputs import PAPER_COMMAND, Inputs, MissingInput
 from workbench.report.select import LABELS, at, base, describe_base
 
 #: The channel of the band-power columns: the tower top (the paper's largest error source).
@@ -33,7 +33,12 @@ def spectral_table(inp: Inputs) -> Table:
     -------
     Table
     """
-    res = inp.need("results", ("psd_band_error", "del_ratio"), "spectral table")
+    res = inp.need("results", ("rmse_overall",), "spectral table")
+    if "psd_band_error" not in res or "del_ratio" not in res:  # results of an earlier version
+        raise MissingInput(
+            "the spectral and fatigue metrics need results written by this version "
+            f"(psd_band_error, del_ratio); run `{PAPER_COMMAND}` again"
+        )
     b = base(res)
     ds = at(res, b)
     err = abs(ds["psd_band_error"].sel(variable=CHANNEL))
