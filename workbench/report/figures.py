@@ -619,9 +619,16 @@ def fig11_rom(inputs: Inputs, out_dir: Path) -> Figure:
         )
         bits = []
         if "rom_rel_err_value" in ds:
-            bits.append(f"{float(ds['rom_rel_err_value'].sel(channel=ch)):.2%} of the value")
+            bits.append(f"{float(ds['rom_rel_err_value'].sel(channel=ch)):.3g} x the value")
         if "rom_rel_err" in ds:
-            bits.append(f"RMS {float(ds['rom_rel_err'].sel(channel=ch)):.1%} of the variation")
+            bits.append(f"RMS {float(ds['rom_rel_err'].sel(channel=ch)):.3g} x the variation")
+        tr = ds["rom_truth"].sel(channel=ch).values
+        pr = ds["rom_pred"].sel(channel=ch).values
+        lo, hi = np.nanmin(tr), np.nanmax(tr)
+        pad = max(hi - lo, 1e-12)
+        if np.nanmax(np.abs(pr - tr)) > 3 * pad:  # a diverging free run: keep the truth visible
+            a.set_ylim(lo - 1.5 * pad, hi + 1.5 * pad)
+            bits.append("diverges (axis clipped)")
         if bits:
             a.set_title(f"{_nice(ch)} free-run error: {'; '.join(bits)}", fontsize=9)
         a.set_ylabel(_ylabel(ch))

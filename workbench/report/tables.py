@@ -479,8 +479,8 @@ def claims(inp: Inputs) -> Table:
             "rank-6 constant (A, B) reproduces DLC1 heave/surge/pitch 1685-1700 s, mean "
             "relative error < 9 %",
             "< 9 %",
-            f"{100 * rv:.1f} % of the value (the paper's metric); stricter: {100 * rd:.0f} % of "
-            "the motion (RMS about the mean)",
+            f"{_pct(rv)} of the value (the paper's metric); stricter: {_pct(rd)} of the motion "
+            "(RMS about the mean)" + ("; the free run diverges" if rv > 10 else ""),
             _c5_agreement(rv, rd, v["C5"]["rel_err_max"]),
             "analysis: rom_rel_err_value, rom_rel_err",
         )
@@ -610,6 +610,11 @@ def claims(inp: Inputs) -> Table:
         "turning points are the extrema of the true heave, surge and pitch; the peak error is "
         "the mean |error| there.",
     )
+
+
+def _pct(x: float) -> str:
+    """A fraction as a percentage with 3 significant digits (1.3e+08 % for a divergence)."""
+    return f"{100 * x:.3g} %"
 
 
 def _c5_agreement(rel_value: float, rel_motion: float, limit: float) -> str:  # noqa: ARG001
