@@ -1245,6 +1245,8 @@ def ablation(inputs: Inputs, out_dir: Path) -> Figure:
     sel = base(res)
     prim = primary(res)
     ests = [str(e) for e in np.atleast_1d(res["estimator"].values)]
+    # the variants' own priors are in the ablation table; the figure keeps the primary's
+    ests = [e for e in ests if not e.endswith("_prior") or e == "dmd_prior"]
     vals = [overall(res, sel, e).values for e in ests]
     if not any(v.size for v in vals):
         raise _Skip(f"no finite overall RMSE at {_describe(res, sel)}: run `{PAPER_COMMAND}`.")
