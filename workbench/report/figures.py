@@ -64,8 +64,10 @@ _COLORS = {
 }
 #: Optuna plots the report leaves out: the parallel-coordinate plot is unreadable at report
 #: size and the pruner's intermediate values are one unlabelled line per trial (the study's
-#: own tables and the optimisation history say the same better). They stay in the study folder.
-LEFT_OUT = frozenset({"parallel", "intermediate"})
+#: own tables and the optimisation history say the same better); Optuna's history duplicates
+#: our study_history (which also marks the pruned trials and the defaults). They stay in the
+#: study folder.
+LEFT_OUT = frozenset({"parallel", "intermediate", "history"})  # history: study_history
 _OPTUNA = {
     "history": "optimization history (`plot_optimization_history`)",
     "importances": "hyperparameter importances (`plot_param_importances`, fANOVA)",
@@ -130,6 +132,17 @@ def _nice(name: str) -> str:
 
 def _ylabel(name: str) -> str:
     return f"{_nice(name)} ({units(name)})"
+
+
+def _clip_divergence(a, truth: np.ndarray, run: np.ndarray, t: np.ndarray) -> str:
+    """Keep the truth in view when a free run diverges; '' or a note for the title."""
+    lo, hi = np.nanmin(truth), np.nanmax(truth)
+    pad = max(hi - lo, 1e-12)
+    far = np.abs(run - truth) > 3 * pad
+    if not np.any(far):
+        return ""
+    a.set_ylim(lo - 1.5 * pad, hi + 1.5 * pad)
+    return f"free run diverges from {t[int(np.argmax(far))]:.0f} s (axis clipped)"
 
 
 def _label(est: str) -> str:
@@ -622,13 +635,11 @@ def fig11_rom(inputs: Inputs, out_dir: Path) -> Figure:
             bits.append(f"{float(ds['rom_rel_err_value'].sel(channel=ch)):.3g} x the value")
         if "rom_rel_err" in ds:
             bits.append(f"RMS {float(ds['rom_rel_err'].sel(channel=ch)):.3g} x the variation")
-        tr = ds["rom_truth"].sel(channel=ch).values
-        pr = ds["rom_pred"].sel(channel=ch).values
-        lo, hi = np.nanmin(tr), np.nanmax(tr)
-        pad = max(hi - lo, 1e-12)
-        if np.nanmax(np.abs(pr - tr)) > 3 * pad:  # a diverging free run: keep the truth visible
-            a.set_ylim(lo - 1.5 * pad, hi + 1.5 * pad)
-            bits.append("diverges (axis clipped)")
+        note = _clip_divergence(
+            a, ds["rom_truth"].sel(channel=ch).values, ds["rom_pred"].sel(channel=ch).values, t
+        )
+        if note:
+            bits.append(note)
         if bits:
             a.set_title(f"{_nice(ch)} free-run error: {'; '.join(bits)}", fontsize=9)
         a.set_ylabel(_ylabel(ch))
@@ -894,6 +905,11 @@ def fig16_fixed_model(inputs: Inputs, out_dir: Path) -> Figure:
         )
         if i == 0:
             a.plot([], [], ":", color="0.4", lw=1, label=f"{split:.0f} s")
+        note = _clip_divergence(
+            a, ds["fixed_truth"].sel(channel=ch).values, ds["fixed_pred"].sel(channel=ch).values, t
+        )
+        if note:
+            a.set_title(f"{_nice(ch)}: {note}", fontsize=9)
         a.set_ylabel(_ylabel(ch))
         a.grid(alpha=0.3)
     _legend_top(fig, ax[0, 0])
@@ -1049,7 +1065,8 @@ def fig19_errors(inputs: Inputs, out_dir: Path) -> Figure:
             if sd is not None:  # the filter's own +-2 sigma
                 a.fill_between(t, -2 * sd[:, i], 2 * sd[:, i], color=colors.get(r), alpha=0.12)
         if len(errs) == 2 and errs[0].shape == errs[1].shape:  # how far apart the ranks are
-            rms.append(f"difference {np.sqrt(np.nanmean((errs[0] - errs[1]) ** 2)):.2g}")
+            d = np.sqrt(np.nanmean((errs[0] - errs[1]) ** 2))
+            rms.append(f"RMS of rank {got[0][0]} - rank {got[-1][0]} estimates {d:.2g}")
         a.set_title(f"{_nice(ch)} RMS error ({units(ch)}): {', '.join(rms)}", fontsize=9)
         a.set_ylabel(f"{_nice(ch)} error ({units(ch)})")
         a.grid(alpha=0.3)
@@ -1278,7 +1295,7 @@ def ablation(inputs: Inputs, out_dir: Path) -> Figure:
                 va="bottom",
             )
     a.set_xticks(x, [_label(e) for e in ests], rotation=20, ha="right")
-    a.set(ylabel="overall RMSE, 8 displacement channels (normalized, -)", xlabel="estimator")
+    a.set(ylabel="overall RMSE, 8 channels (normalized)", xlabel="estimator")
     a.set_ylim(bottom=0)
     a.grid(axis="y", alpha=0.3)
     a.set_title(f"estimators at the base setting, {n} samples (mean ± std)", fontsize=10)

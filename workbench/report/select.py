@@ -214,7 +214,8 @@ def _label(name: str, mine: dict) -> str:
     if name == "threshold":
         if mine.get("run_refresh") == "threshold":
             return f"threshold k = {mine.get('run_threshold_k')}"
-        return f"refresh {mine.get('run_refresh')}"
+        rule = mine.get("run_refresh")
+        return "refresh every step" if rule == "every" else f"refresh {rule}"
     return f"{name} {mine.get(SETTINGS[name][0])}"
 
 
