@@ -474,8 +474,9 @@ def _spectrum(inputs, out_dir, name, var, coord, peak, i, ylabel, title, window,
     a = ax[0, 0]
     a.plot(w, y, color="tab:blue", lw=1.2, label=title)
     a.axvline(pk, color="tab:red", ls="--", lw=1, label=f"peak ω = {pk:.3f} rad/s")
-    a.set(xlabel="angular frequency ω (rad/s)", ylabel=ylabel, xlim=(0, w[-1]))
-    a.set_ylim(bottom=0)
+    top = w[np.nonzero(y > 1e-3 * np.nanmax(y))[0][-1]] if np.nanmax(y) > 0 else w[-1]
+    a.set(xlabel="angular frequency ω (rad/s)", ylabel=ylabel, xlim=(0, min(w[-1], 1.3 * top)))
+    a.set_ylim(bottom=0)  # x: up to where the spectrum falls below 1e-3 of its peak, and a bit
     a.legend(loc="upper right", fontsize=8)
     a.grid(alpha=0.3)
     cap = f"{paper}: {title} of {dlc} over {window}, peak at {pk:.4f} rad/s." + _source(ds)
@@ -1740,7 +1741,8 @@ def consistency(inputs: Inputs, out_dir: Path) -> Figure:
         )
     sample = "S5" if "S5" in kept else kept[0]
     one = ds.sel(sample=sample) if "sample" in ds.dims else ds
-    variants = [e for e in ("kf", "stf", "sage_husa", "astkf") if e in one["estimator"].values]
+    known = ("kf", "stf", "sage_husa", "astkf", "adaptive")
+    variants = [e for e in known if e in one["estimator"].values]
     t = one["time"].values
     win = 40  # 1 s at 40 Hz
     fig, ax = _new(2, 1, (9, 6.2), sharex=True)
@@ -1753,6 +1755,10 @@ def consistency(inputs: Inputs, out_dir: Path) -> Figure:
         lo, hi = chi2_band(win * dof)
         a.axhspan(lo, hi, color="0.85", zorder=0, label="95 % band, consistent filter")
         a.set_yscale("log")
+        from matplotlib.ticker import LogLocator, ScalarFormatter
+
+        a.yaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        a.yaxis.set_major_formatter(ScalarFormatter())  # 0.5, 1, 2, 5, ... readable on a log axis
         a.set_ylabel(f"{name.upper()} per dof, 1 s mean")
         a.grid(alpha=0.3, which="both")
     ax[-1, 0].set(xlabel="time (s)", xlim=(t[0], t[-1]))

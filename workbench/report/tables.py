@@ -888,7 +888,7 @@ def filter_diagnosis(inp: Inputs) -> Table:
     res = inp.need("results", (*names, "nees_mean"), "the filter diagnosis")
     ds = at(res, base(res))
     rows = []
-    for e in ("kf", "stf", "sage_husa", "astkf"):
+    for e in ("kf", "stf", "sage_husa", "astkf", "adaptive"):
         if e not in [str(v) for v in ds["estimator"].values]:
             continue
         row = [LABELS.get(e, e), float(ds["ratio_to_measure"].sel(estimator=e).mean())]
