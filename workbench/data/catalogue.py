@@ -146,7 +146,7 @@ def _zero_config(d: Path, warmup_s: float, segment_s: float) -> list[dict]:
     return out
 
 
-_SPANS: dict[tuple, tuple[float, float, float]] = {}
+_SPANS: dict[tuple, tuple[float, float]] = {}
 
 
 def record_span(p: Path) -> tuple[float, float]:
@@ -155,18 +155,17 @@ def record_span(p: Path) -> tuple[float, float]:
     A record resampled to 40 Hz ends at the last stamp; its samples end at most one 40 Hz step
     (``DT``) later.
     """
-    return _span(p)[:2]
+    return _span(p)
 
 
-def _span(p: Path) -> tuple[float, float, float]:
+def _span(p: Path) -> tuple[float, float]:
     from workbench.data.openfast import read_openfast_channels
 
     st = p.stat()
     key = (str(p.resolve()), st.st_size, st.st_mtime_ns)
     if key not in _SPANS:
         t = read_openfast_channels(p).iloc[:, 0].to_numpy(dtype=float)
-        step = float((t[-1] - t[0]) / (t.size - 1)) if t.size > 1 else 0.0
-        _SPANS[key] = (round(float(t[0]), 6), round(float(t[-1]), 6), step)
+        _SPANS[key] = (round(float(t[0]), 6), round(float(t[-1]), 6))
     return _SPANS[key]
 
 

@@ -13,7 +13,6 @@ object-oriented API on the Agg canvas (no pyplot state), 110 dpi.
 
 from __future__ import annotations
 
-import ast
 import json
 import re
 import shutil
@@ -28,6 +27,7 @@ from workbench.report.document import Figure
 from workbench.report.inputs import PAPER_COMMAND, Inputs
 from workbench.report.select import (
     LABELS,
+    analysis_settings,
     at,
     base,
     common_samples,
@@ -163,12 +163,8 @@ def _analysis(inputs: Inputs, *names: str) -> xr.Dataset:
 
 
 def _settings(ds: xr.Dataset) -> dict:
-    """The analysis settings (``AnalysisConfig`` as stored), {} if unreadable."""
-    try:
-        out = ast.literal_eval(str(ds.attrs.get("settings", "{}")))
-    except (ValueError, SyntaxError):
-        return {}
-    return out if isinstance(out, dict) else {}
+    """The analysis settings (:func:`workbench.report.select.analysis_settings`)."""
+    return analysis_settings(ds)
 
 
 def _win(ds: xr.Dataset, key: str, default: tuple[float, float]) -> str:

@@ -320,3 +320,14 @@ def sample_meta(results: xr.Dataset, sample: str) -> dict:
         "paper": dict(smp.paper) if smp else {},
         "is_paper": smp is not None,
     }
+
+
+def analysis_settings(ds: xr.Dataset) -> dict:
+    """The analysis settings (``AnalysisConfig`` as stored, a Python literal), {} if unreadable."""
+    import ast
+
+    try:
+        out = ast.literal_eval(str(ds.attrs.get("settings", "{}")))
+    except (ValueError, SyntaxError):
+        return {}
+    return out if isinstance(out, dict) else {}

@@ -21,6 +21,7 @@ from workbench.report.document import Table
 from workbench.report.inputs import PAPER_COMMAND, Inputs
 from workbench.report.select import (
     LABELS,
+    analysis_settings,
     at,
     base,
     common_samples,
@@ -481,7 +482,7 @@ def claims(inp: Inputs) -> Table:
             "< 9 %",
             f"{_pct(rv)} of the value (the paper's metric); stricter: {_pct(rd)} of the motion "
             "(RMS about the mean)" + ("; the free run diverges" if rv > 10 else ""),
-            _c5_agreement(rv, rd, v["C5"]["rel_err_max"]),
+            _c5_agreement(rv, v["C5"]["rel_err_max"]),
             "analysis: rom_rel_err_value, rom_rel_err",
         )
     else:
@@ -617,7 +618,7 @@ def _pct(x: float) -> str:
     return f"{100 * x:.3g} %"
 
 
-def _c5_agreement(rel_value: float, rel_motion: float, limit: float) -> str:  # noqa: ARG001
+def _c5_agreement(rel_value: float, limit: float) -> str:
     """C5, judged by the paper's own metric: the error relative to the value below the limit.
 
     The error relative to the motion (RMS about the mean) is printed beside it as the
@@ -758,25 +759,10 @@ def _claim_c6_analysis(an: xr.Dataset, ref: dict) -> list:
         _C6,
         "73.2 %; < 0.15",
         f"{100 * red:.1f} %; max {mx:.3f} (DLC1 {win} s, KF on the constant rank-"
-        f"{_settings_of(an).get('rank', 6)} (A, B), heave/surge/pitch, normalized units)",
+        f"{analysis_settings(an).get('rank', 6)} (A, B), heave/surge/pitch, normalized units)",
         _agree(100 * red > ref["reduction_pct"] - 10, mx < ref["max_error"]),
         "analysis: kf_truth, kf_meas, kf_est",
     ]
-
-
-def _settings_of(an: xr.Dataset) -> dict:
-    import json
-
-    try:
-        out = json.loads(str(an.attrs.get("settings", "{}")))
-    except ValueError:
-        import ast
-
-        try:
-            out = ast.literal_eval(str(an.attrs.get("settings", "{}")))
-        except (ValueError, SyntaxError):
-            out = {}
-    return out if isinstance(out, dict) else {}
 
 
 def _claim_c6(res: xr.Dataset, b: dict, ref: dict) -> list:
