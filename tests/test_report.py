@@ -37,7 +37,7 @@ def tiny(tmp_path_factory):
     exp = tmp_path_factory.mktemp("report") / "exp"
     p = run(
         ["-m", "job=analysis,estimate", "model.rank=3,6", "case=list", "case.samples=[S1,S6]"]
-        + ["case.segment_s=10"],
+        + ["case.segment_s=10", "analysis.rank_window=DLC2@1600-1610", "analysis.rank_seeds=2"],
         exp,
     )
     assert p.returncode == 0, p.stderr
@@ -130,6 +130,9 @@ def test_tables_have_the_expected_rows_and_columns(tiny):
     )
     assert t3.rows[1][7] == pytest.approx(ours)
     assert "model_rank 6" in t3.caption
+    c9 = next(r for r in cl.rows if r[0] == "C9")  # over samples and over the window's seeds
+    assert "over the 2 samples" in c9[3] and "over the 2 noise seeds" in c9[3], c9[3]
+    assert "DLC2 1600-1610 s" in c9[3] and c9[5].endswith("analysis: rw_rmse")
     c10 = next(r for r in cl.rows if r[0] == "C10")
     assert c10[4] == "n.a." and "2 of the 32 samples" in c10[3]  # not judged on two samples
 

@@ -329,7 +329,8 @@ def test_combine_needs_job_files(tmp_path):
 
 def test_analysis_jobs_are_written_beside_the_combined_results(tmp_path):
     exp = tmp_path / "exp"
-    p = wb(["-m", "job=analysis,estimate", "filter=kf,sage_husa", "series=none", *TINY], exp)
+    short = ["analysis.rank_window=DLC2@1600-1606", "analysis.rank_seeds=1"]
+    p = wb(["-m", "job=analysis,estimate", "filter=kf,sage_husa", "series=none", *TINY, *short], exp)
     assert p.returncode == 0, p.stderr
     (sweep_dir,) = (exp / "sweeps" / "adhoc").iterdir()
     ds = xr.load_dataset(sweep_dir / "results.nc")
@@ -343,6 +344,10 @@ def test_analysis_jobs_are_written_beside_the_combined_results(tmp_path):
     assert an.attrs["provenance_status"] == "ok"
     assert list(an["dlc"].values) == ["DLC1", "DLC2"]
     assert abs(float(an["dmd_freq_heave"].sel(dlc="DLC1")) / 0.6283 - 1) < 0.003  # C2
+    # the rank study on the Figs. 18-19 window: ranks 3/4/6, the window's steps, the filter
+    assert list(an["rw_rank"].values) == [3, 4, 6] and an.sizes["t_rw"] == 240
+    assert an.attrs["rw_sample"] == "DLC2@1600-1606" and an.attrs["rw_primary"] == "kf"
+    assert (an["rw_rmse"].sel(rw_estimator="kf") < an["rw_rmse"].sel(rw_estimator="measure")).all()
     job = next(d for d in job_dirs(sweep_dir) if "job=analysis" in d.name)
     shown = wb(["show", str(job)], exp, module="workbench.runs")
     assert shown.returncode == 0 and "paper analyses (DLC1, DLC2)" in shown.stdout, shown.stderr

@@ -66,6 +66,27 @@ def _physics_cache():
 _PROCESS: dict = {}
 
 
+def _with_rank_window(an, cfg: DictConfig, source):
+    """The analysis plus the rank study on the Figs. 18-19 window (workbench.rank_window)."""
+    import xarray as xr
+
+    from workbench.rank_window import rank_window
+
+    window = cfg.get("analysis", {}).get("rank_window")
+    if window is None:
+        return an
+    log.info(f"the rank study on {window} (Figs. 18-19; workbench.rank_window)")
+    rw = rank_window(
+        estimation_config_from_cfg(cfg),
+        source=source,
+        sensors=sensors_from_cfg(cfg.sensors),
+        window=str(window),
+        seeds=num(cfg, "analysis.rank_seeds", int),
+        progress=log.info,
+    )
+    return xr.merge([an, rw], combine_attrs="no_conflicts")
+
+
 def _summary_line(outcome, swept: dict, wall: float) -> str:
     label = " ".join(f"{k}={v}" for k, v in swept.items()) or "job"
     if outcome.status != "ok":
@@ -131,9 +152,9 @@ def run(cfg: DictConfig) -> int:
             from workbench.analysis import AnalysisConfig, paper_analysis
 
             log.info("the paper's single-window analyses of DLC1 and DLC2 (workbench.analysis)")
-            return paper_analysis(
-                AnalysisConfig(rank=_num(cfg.model, "rank", int)), source=source_from_cfg(cfg.data)
-            )
+            source = source_from_cfg(cfg.data)
+            an = paper_analysis(AnalysisConfig(rank=_num(cfg.model, "rank", int)), source=source)
+            return _with_rank_window(an, cfg, source)
         samples = samples_from_cfg(cfg)
         est_cfg = estimation_config_from_cfg(cfg, samples)
         source = source_from_cfg(cfg.data)

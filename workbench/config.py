@@ -291,9 +291,14 @@ def _baseline(cfg: DictConfig) -> dict:
 
 
 def science_of(cfg: DictConfig) -> dict:
-    """The resolved config without the output-only keys (what a job's hash covers)."""
-    d = OmegaConf.to_container(cfg, resolve=True)
-    return {k: v for k, v in d.items() if k not in OUTPUT_KEYS}  # type: ignore[union-attr]
+    """The resolved config without the output-only keys (what a job's hash covers).
+
+    The ``analysis`` settings belong to analysis jobs only: an estimation job's hash does not
+    change with them.
+    """
+    d: dict = OmegaConf.to_container(cfg, resolve=True)  # type: ignore[assignment]
+    skip = OUTPUT_KEYS if d.get("job") == "analysis" else (*OUTPUT_KEYS, "analysis")
+    return {k: v for k, v in d.items() if k not in skip}
 
 
 def one_sentence(exc: BaseException) -> str:

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from dataclasses import asdict, dataclass, field
 from functools import cache
 from importlib import resources
@@ -369,6 +370,8 @@ def get_sample(sample_id: str | int) -> Sample:
         If the id is in neither the active catalogue nor the paper's matrix.
     """
     key = f"S{sample_id}" if isinstance(sample_id, int) else str(sample_id).strip()
+    if "@" in key:
+        return window_sample(key)
     for table in (_samples(), _paper_samples()):
         smp = _lookup(key, table)
         if smp is not None:
@@ -377,6 +380,35 @@ def get_sample(sample_id: str | int) -> Sample:
     hint = close_matches(key, _samples())
     expected = "S1..S32" if cat.is_paper else f"{_listed(_samples())} (or all)"
     raise DataError(f"unknown sample {sample_id!r}; expected one of {expected}{hint}.")
+
+
+_WINDOW = re.compile(r"^(?P<group>.+)@(?P<t0>\d+(?:\.\d+)?)-(?P<t1>\d+(?:\.\d+)?)$")
+
+
+def window_sample(key: str) -> Sample:
+    """A sample outside the matrix: any window of a group's record, ``"DLC2@1600-1700"``.
+
+    The paper draws some figures over windows that are no sample of its matrix (Figs. 18-19:
+    DLC2 1600-1700 s); ``GROUP@T0-T1`` names such a window of the record of ``GROUP`` (a DLC
+    of the paper or a group of your catalogue). Its noise seed derives from ``T0``.
+
+    Raises
+    ------
+    DataError
+        A malformed id, an unknown group or ``T0 >= T1``.
+    """
+    m = _WINDOW.match(key)
+    if m is None:
+        raise DataError(
+            f"bad window sample {key!r}; expected GROUP@T0-T1 in seconds, e.g. DLC2@1600-1700."
+        )
+    case = get_case(m["group"])
+    t0, t1 = float(m["t0"]), float(m["t1"])
+    if not t0 < t1:
+        raise DataError(f"window sample {key!r}: its start must be before its end.")
+    sample = f"{case.dlc}@{t0:g}-{t1:g}"
+    label = next((s.case for s in _samples().values() if s.dlc == case.dlc), case.dlc)
+    return Sample(sample, case.dlc, label, "window", t0, t1, number=1000 + int(t0))
 
 
 def get_case(dlc: str):

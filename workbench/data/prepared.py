@@ -29,7 +29,7 @@ from workbench.data import (
 from workbench.data.checks import check_frozen
 from workbench.data.schema import INPUTS
 from workbench.data.sensors import Scaler
-from workbench.errors import DataError
+from workbench.errors import ConfigError, DataError
 
 
 @dataclass
@@ -180,7 +180,12 @@ def _stretch(full: xr.Dataset, history_s: float, segment_s: float) -> xr.Dataset
     """The history + (possibly shortened) segment of a record, as an independent copy."""
     seg = full["in_segment"].values.astype(bool)
     i0 = int(np.argmax(seg))
-    n_seg = min(int(round(segment_s / DT)), int(seg.sum()))
+    n_seg = int(round(segment_s / DT))
+    if n_seg > int(seg.sum()):
+        raise ConfigError(
+            f"the analysis segment ({segment_s:g} s) is longer than the sample's window "
+            f"({seg.sum() * DT:g} s); shorten case.segment_s or name a longer window."
+        )
     i1 = i0 + n_seg
     ds = full.isel(time=slice(max(0, i0 - int(round(history_s / DT))), i1)).copy(deep=True)
     ds["in_segment"].values[:] = False

@@ -62,7 +62,8 @@ class EstimationConfig:
         Seconds of record before the analysis segment (windows, warm-up, calibration).
     segment_s : float
         Length of the analysis segment from its start, s: the paper's 40 s, or shorter for quick
-        looks and smoke tests (metrics then cover only that part; recorded on the result).
+        looks and smoke tests (metrics then cover only that part; recorded on the result); at
+        most the sample's window (longer for window samples such as ``DLC2@1600-1700``).
     horizons_s : tuple of float
         Forecast-skill horizons, s.
     forecast_stride_s : float
@@ -189,10 +190,10 @@ class EstimationConfig:
                 f"calibration and horizon before the segment), got "
                 f"{self.history_s} s."
             )
-        if not (max(self.horizons_s) < self.segment_s <= 40.0):
+        if not max(self.horizons_s) < self.segment_s:  # at most the sample's window: prepare()
             raise ConfigError(
                 f"segment_s must be longer than the longest forecast horizon "
-                f"({max(self.horizons_s):g} s) and at most the paper's 40 s, got {self.segment_s}."
+                f"({max(self.horizons_s):g} s), got {self.segment_s}."
             )
         if self.history_s < self.window.length * DT:
             raise ConfigError(

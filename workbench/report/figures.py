@@ -17,6 +17,7 @@ import json
 import re
 import shutil
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -981,13 +982,84 @@ def _rank_series(inputs: Inputs, ranks: tuple[int, ...], sample: str):
     return res, prim, got, skipped
 
 
+@dataclass
+class _RankView:
+    """Truth, measurement and the primary's estimates at several ranks over one window."""
+
+    t: np.ndarray
+    truth: np.ndarray  # (T, 3) physical
+    meas: np.ndarray  # (T, 3)
+    ranks: list[tuple[int, np.ndarray, np.ndarray | None]]  # (rank, est, std) physical
+    primary: str
+    where: str  # caption: the window and its settings
+    skipped: list[int]
+    source: xr.Dataset | None
+
+
+def _rank_view(inputs: Inputs, ranks: tuple[int, ...]) -> _RankView:
+    """The paper's window from the analysis (``rw_*``), else the results' S5 segment."""
+    an = inputs.analysis
+    if an is not None and "rw_est" in an.variables:
+        return _rank_view_analysis(an, ranks)
+    try:
+        res, prim, got, skipped = _rank_series(inputs, ranks, "S5")
+    except _Skip as exc:
+        raise _Skip(f"{exc} The paper's window itself: {RUN_ANALYSIS}.") from None
+    idx = [CHANNELS.index(c) for c in CHANNELS]
+    t, truth = got[0][2], got[0][3]
+    items = [(r, est[1][:, idx], _std_series(res, sel, "S5", prim)) for r, sel, _, _, est in got]
+    where = (
+        f"{_sample_text(res, 'S5', t)} (the stored 40 s segment; the paper's 1600-1700 s "
+        f"window is in the paper analysis: {RUN_ANALYSIS}); other settings as "
+        f"{_describe(res, got[-1][1])}"
+    )
+    return _RankView(t, truth, got[0][4][0], items, prim, where, skipped, res)
+
+
+def _rank_view_analysis(an: xr.Dataset, ranks: tuple[int, ...]) -> _RankView:
+    ch = list(CHANNELS)
+    have = [int(r) for r in an["rw_rank"].values]
+    use = [r for r in ranks if r in have]
+    if not use:
+        raise _Skip(f"the analysis has ranks {have}, not {list(ranks)}.")
+    items = []
+    for r in use:
+        est = an["rw_est"].sel(rw_rank=r, channel=ch).values
+        std = an["rw_std"].sel(rw_rank=r, channel=ch).values
+        items.append((r, est, std if np.isfinite(std).any() else None))
+    a = an.attrs
+    n = an.sizes.get("rw_seed", 1)
+    where = (
+        f"{a.get('rw_group', '')} {a.get('rw_start_s', 0):.0f}-{a.get('rw_end_s', 0):.0f} s "
+        f"(the paper's window), {a.get('rw_protocol', '')} protocol, the first of {n} noise "
+        "seed(s)"
+    )
+    return _RankView(
+        an["t_rw"].values,
+        an["rw_truth"].sel(channel=ch).values,
+        an["rw_meas"].sel(channel=ch).values,
+        items,
+        str(a.get("rw_primary", "astkf")),
+        where,
+        [r for r in ranks if r not in have],
+        an,
+    )
+
+
+def _rms(e: np.ndarray) -> float:
+    return float(np.sqrt(np.nanmean(e**2)))
+
+
 def fig18_ranks(inputs: Inputs, out_dir: Path) -> Figure:
-    """Fig. 18: primary-filter estimates at ranks 3, 4 and 6 against the truth (S5).
+    """Fig. 18: primary-filter estimates at ranks 3, 4 and 6 against the truth (DLC2 1600-1700 s).
+
+    One column per rank (the paper's panels a-c), one row per channel; from the paper
+    analysis's rank study (:mod:`workbench.rank_window`), else from the stored S5 segment.
 
     Parameters
     ----------
     inputs : Inputs
-        The report inputs (the results are used).
+        The report inputs (the analysis, else the results).
     out_dir : Path
         Where the PNG goes.
 
@@ -995,45 +1067,39 @@ def fig18_ranks(inputs: Inputs, out_dir: Path) -> Figure:
     -------
     Figure
     """
-    res, prim, got, skipped = _rank_series(inputs, (3, 4, 6), "S5")
-    colors = {3: "tab:blue", 4: "tab:green", 6: "tab:red"}
-    t, truth = got[0][2], got[0][3]
-    fig, ax = _new(3, 1, (9, 7.4), sharex=True)
-    for i, ch in enumerate(CHANNELS):
-        a = ax[i, 0]
-        a.plot(t, got[0][4][0, :, i], color="0.6", lw=0.6, alpha=0.45, label="measurement")
-        a.plot(t, truth[:, i], color="k", lw=1.5, label="truth")
-        rms = []
-        for j, (r, _, tr, tt, est) in enumerate(got):
-            style = ("--", "-.", "-")[j % 3] if j < len(got) - 1 else "-"
-            kw = {"lw": 1.1, "ls": style, "color": colors.get(r), "alpha": 0.9}
-            a.plot(tr, est[1, :, i], label=f"rank {r}", **kw)
-            rms.append(f"rank {r} {np.sqrt(np.nanmean((est[1, :, i] - tt[:, i]) ** 2)):.3g}")
-        a.set_title(f"{_nice(ch)} RMS error ({units(ch)}): {', '.join(rms)}", fontsize=9)
-        a.set_ylabel(_ylabel(ch))
-        a.grid(alpha=0.3)
+    v = _rank_view(inputs, (3, 4, 6))
+    fig, ax = _new(3, len(v.ranks), (4.6 * len(v.ranks) + 1, 7.6), sharex=True, sharey="row")
+    for j, (r, est, _) in enumerate(v.ranks):
+        for i, ch in enumerate(CHANNELS):
+            a = ax[i, j]
+            a.plot(v.t, v.meas[:, i], color="0.6", lw=0.5, alpha=0.5, label="measurement")
+            a.plot(v.t, v.truth[:, i], color="k", lw=1.3, label="truth")
+            a.plot(v.t, est[:, i], color="tab:red", lw=0.9, label=f"{_label(v.primary)} estimate")
+            e, m = _rms(est[:, i] - v.truth[:, i]), _rms(v.meas[:, i] - v.truth[:, i])
+            a.set_title(f"rank {r}: {_nice(ch)} RMS error {e:.3g} (meas. {m:.3g})", fontsize=9)
+            a.grid(alpha=0.3)
+            if j == 0:
+                a.set_ylabel(_ylabel(ch))
+        ax[-1, j].set_xlabel("time (s)")
     _legend_top(fig, ax[0, 0])
-    view = min(t[-1], t[0] + 15.0)  # 15 s: the ranks' lines are told apart
-    ax[-1, 0].set(xlabel="time (s)", xlim=(t[0], view))
-    miss = f" Ranks without stored series skipped: {skipped}." if skipped else ""
+    ax[-1, 0].set_xlim(v.t[0], v.t[-1])
+    miss = f" Ranks not in the inputs: {v.skipped}." if v.skipped else ""
     cap = (
-        f"Fig. 18: {_label(prim)} estimates (W-DMDc prior) at ranks "
-        f"{', '.join(str(g[0]) for g in got)} vs the truth and the noisy measurement (faint), "
-        f"{_sample_text(res, 'S5', t)}, drawn over its first {view - t[0]:.0f} s (RMS errors "
-        f"over the whole segment); other settings as {_describe(res, got[-1][1])}; physical "
-        "units. The paper draws 1600-1700 s of its record; the stored series are the samples' "
-        f"40 s analysis segments.{miss}" + _source(res)
+        f"Fig. 18: {_label(v.primary)} estimates (W-DMDc prior, L = 100, refreshed as set) at "
+        f"ranks {', '.join(str(r) for r, _, _ in v.ranks)} (columns) vs the truth (black) and "
+        f"the noisy measurement (grey), {v.where}; RMS errors in physical units over the "
+        f"window.{miss}" + _source(v.source)
     )
     return _save(fig, out_dir, "fig18_ranks", cap)
 
 
 def fig19_errors(inputs: Inputs, out_dir: Path) -> Figure:
-    """Fig. 19: primary-filter estimation error against time at ranks 3 and 6 (S5).
+    """Fig. 19: primary-filter estimation error against time at ranks 3 and 6 (DLC2 1600-1700 s).
 
     Parameters
     ----------
     inputs : Inputs
-        The report inputs (the results are used).
+        The report inputs (the analysis, else the results).
     out_dir : Path
         Where the PNG goes.
 
@@ -1041,43 +1107,42 @@ def fig19_errors(inputs: Inputs, out_dir: Path) -> Figure:
     -------
     Figure
     """
-    res, prim, got, skipped = _rank_series(inputs, (3, 6), "S5")
+    v = _rank_view(inputs, (3, 6))
     colors = {3: "tab:blue", 6: "tab:red"}
-    fig, ax = _new(3, 1, (9, 7.2), sharex=True)
-    for i, ch in enumerate(CHANNELS):
-        a = ax[i, 0]
-        a.axhline(0, color="k", lw=0.7)
-        t0_, tr0, est0 = got[0][2], got[0][3], got[0][4]
-        em = est0[0, :, i] - tr0[:, i]  # the raw measurement's error: the reference
-        a.plot(t0_, em, color="0.75", lw=0.6, label="measurement", zorder=0)
-        rms = [f"measurement {np.sqrt(np.nanmean(em**2)):.3g}"]
-        errs = []
-        for r, sel, t, truth, est in got:
-            e = est[1, :, i] - truth[:, i]
-            errs.append(e)
-            rms.append(f"rank {r} {np.sqrt(np.nanmean(e**2)):.3g}")
-            style = "-" if r == got[-1][0] else "--"
-            a.plot(t, e, lw=0.9, ls=style, color=colors.get(r), label=f"rank {r}", alpha=0.85)
-            sd = _std_series(res, sel, "S5", prim)
+    fig, ax = _new(3, len(v.ranks), (6.5 * len(v.ranks), 7.2), sharex=True, sharey="row")
+    for j, (r, est, sd) in enumerate(v.ranks):
+        for i, ch in enumerate(CHANNELS):
+            a = ax[i, j]
+            a.axhline(0, color="k", lw=0.7)
+            em, e = v.meas[:, i] - v.truth[:, i], est[:, i] - v.truth[:, i]
+            a.plot(v.t, em, color="0.75", lw=0.5, label="measurement error", zorder=0)
+            a.plot(v.t, e, color=colors.get(r, "tab:green"), lw=0.8, label="estimate error")
             if sd is not None:  # the filter's own +-2 sigma
-                a.fill_between(t, -2 * sd[:, i], 2 * sd[:, i], color=colors.get(r), alpha=0.12)
-        if len(errs) == 2 and errs[0].shape == errs[1].shape:  # how far apart the ranks are
-            d = np.sqrt(np.nanmean((errs[0] - errs[1]) ** 2))
-            rms.append(f"RMS of rank {got[0][0]} - rank {got[-1][0]} estimates {d:.2g}")
-        a.set_title(f"{_nice(ch)} RMS error ({units(ch)}): {', '.join(rms)}", fontsize=9)
-        a.set_ylabel(f"{_nice(ch)} error ({units(ch)})")
-        a.grid(alpha=0.3)
+                a.fill_between(
+                    v.t,
+                    -2 * sd[:, i],
+                    2 * sd[:, i],
+                    color="tab:orange",
+                    alpha=0.2,
+                    label="filter's +-2 sigma",
+                )
+            a.set_title(
+                f"rank {r}: {_nice(ch)} RMS {_rms(e):.3g} (measurement {_rms(em):.3g})",
+                fontsize=9,
+            )
+            a.grid(alpha=0.3)
+            if j == 0:
+                a.set_ylabel(f"{_nice(ch)} error ({units(ch)})")
+        ax[-1, j].set_xlabel("time (s)")
     _legend_top(fig, ax[0, 0])
-    t = got[0][2]
-    ax[-1, 0].set(xlabel="time (s)", xlim=(t[0], t[-1]))
-    miss = f" Ranks without stored series skipped: {skipped}." if skipped else ""
+    ax[-1, 0].set_xlim(v.t[0], v.t[-1])
+    miss = f" Ranks not in the inputs: {v.skipped}." if v.skipped else ""
     cap = (
-        f"Fig. 19: estimation error ({_label(prim)} estimate - truth) at ranks "
-        f"{', '.join(str(g[0]) for g in got)}, {_sample_text(res, 'S5', t)}; other settings as "
-        f"{_describe(res, got[-1][1])}; physical units; shaded: the filter's own +-2 sigma "
-        f"(estimate_std), which a consistent filter's error leaves 4.6 % of the time; grey: the "
-        "raw measurement's error, the reference. The paper draws 1600-1700 s of its record; "
-        f"the stored series are the samples' 40 s analysis segments.{miss}" + _source(res)
+        f"Fig. 19: estimation error ({_label(v.primary)} estimate - truth) at ranks "
+        f"{', '.join(str(r) for r, _, _ in v.ranks)} (columns), {v.where}; physical units; "
+        "grey: the raw measurement's error, the reference; shaded: the filter's own +-2 sigma "
+        f"(estimate_std), which a consistent filter's error leaves 4.6 % of the time.{miss}"
+        + _source(v.source)
     )
     return _save(fig, out_dir, "fig19_errors", cap)
 

@@ -539,27 +539,7 @@ def claims(inp: Inputs) -> Table:
     elif post:
         agree = "yes" if e2 < v["C8"]["err_pct_2s"] else ("partly" if e2 < 15 else "no")
         row("C8", "DMD forecast error < 5 % within 2 s", "< 5 % at 2 s", post, agree, "results")
-    # C9
-    sens = sensitivity(res, "rank")
-    if len(sens) >= 2:
-        sels = [s for _, s in sens]
-        common = common_samples(res, sels, prim)
-        per = {lab: overall(res, s, prim).sel(sample=common).values for lab, s in sens}
-        means = {lab: float(np.mean(x)) for lab, x in per.items()}
-        best = min(means, key=means.get)
-        text = ", ".join(f"{k}: {v:.3f}" for k, v in means.items())
-        diffs = _paired_differences(per)
-        row(
-            "C9",
-            "W-DMD + ASTKF: rank 3 diverges, rank 4 ok 80 % of the time, rank 6 best",
-            "rank 6 best; 1.0 -> 0.4 -> 0.2",
-            f"mean {LABELS.get(prim, prim)} RMSE over {len(common)} samples: {text}; best "
-            f"{best}; {diffs}",
-            _c9_agreement(means, per),
-            "results: rmse_overall along the rank points",
-        )
-    else:
-        row("C9", "rank 6 best", "rank 6", "needs a rank sweep", "n.a.", "")
+    row("C9", None, None, *_claim_c9(res, an, prim))
     # C10
     k = overall(res, b, prim)
     if k.size:
@@ -604,7 +584,9 @@ def claims(inp: Inputs) -> Table:
         "0.15 (both: yes; one: partly); C7 the heave correlation after 1640 s below 0.5; C8 "
         "DLC1's heave forecast error at 2 s below 5 % (the paper's Fig. 12; other DLCs are "
         "context); C9 rank 6 best and rank 3 worse than rank 6 beyond the 95 % t-interval of the "
-        "paired differences over samples (partly: rank 6 best only); C10 only over all 32 "
+        "paired differences (partly: rank 6 best only), judged over the matrix's samples and "
+        "over noise seeds on the paper's DLC2 1600-1700 s window, the weaker verdict counting; "
+        "C10 only over all 32 "
         "samples: minimum within 25 % and the turbulent DMD mean within 10 %; C11 at S6 "
         "(Table 4's sample): TTDspFA the largest share and within 10 points of 42.9 % (partly: "
         "largest only, or judged on other samples). C6 is computed from the stored DLC1 series: "
@@ -632,8 +614,68 @@ def _agree(*parts: bool) -> str:
     return "yes" if all(parts) else ("partly" if any(parts) else "no")
 
 
-def _paired_differences(per: dict[str, np.ndarray]) -> str:
-    """Each rank's RMSE minus rank 6's, paired by sample: mean and 95 % t-interval."""
+def _claim_c9(res: xr.Dataset, an: xr.Dataset | None, prim: str) -> list:
+    """C9 (rank 6 best, rank 3 worse): over the matrix's samples and over noise seeds.
+
+    Two pieces of evidence, each judged by :func:`_c9_agreement`: the rank points of the
+    results (paired over samples, one noise seed each) and the paper analysis's rank study on
+    the paper's own window (DLC2 1600-1700 s, paired over noise seeds). The verdict is the
+    weaker of the two where both exist.
+    """
+    parts, verdicts, sources = [], [], []
+    sens = sensitivity(res, "rank")
+    if len(sens) >= 2:
+        common = common_samples(res, [s for _, s in sens], prim)
+        per = {lab: overall(res, s, prim).sel(sample=common).values for lab, s in sens}
+        means = {lab: float(np.mean(x)) for lab, x in per.items()}
+        text = ", ".join(f"{k}: {v:.3f}" for k, v in means.items())
+        diffs = _paired_differences(per, f"{len(common)} samples (one noise seed each)")
+        parts.append(
+            f"mean {LABELS.get(prim, prim)} RMSE over {len(common)} samples: {text}; best "
+            f"{min(means, key=means.get)}; {diffs}"
+        )
+        verdicts.append(_c9_agreement(means, per))
+        sources.append("results: rmse_overall along the rank points")
+    if _has(an, "rw_rmse"):
+        text, verdict = _c9_window(an)
+        parts.append(text)
+        verdicts.append(verdict)
+        sources.append("analysis: rw_rmse")
+    if not parts:
+        return ["needs a rank sweep or the paper analysis", "n.a.", ""]
+    order = ["no", "partly", "yes"]
+    return ["; ".join(parts), min(verdicts, key=order.index), "; ".join(sources)]
+
+
+def _c9_window(an: xr.Dataset) -> tuple[str, str]:
+    """C9 on the paper's window: RMSE per rank, paired over seeds; measurement -> prior -> KF."""
+    prim = str(an.attrs.get("rw_primary", "astkf"))
+    rm = an["rw_rmse"]
+    per = {f"rank {int(r)}": rm.sel(rw_rank=r, rw_estimator=prim).values for r in rm["rw_rank"]}
+    means = {k: float(np.mean(x)) for k, x in per.items()}
+    chain = ""
+    if 6 in [int(r) for r in rm["rw_rank"]]:
+        m = rm.sel(rw_rank=6).mean("rw_seed")
+        chain = (
+            f"; at rank 6 measurement {float(m.sel(rw_estimator='measure')):.3f} -> DMD prior "
+            f"{float(m.sel(rw_estimator='dmd_prior')):.3f} -> {LABELS.get(prim, prim)} "
+            f"{float(m.sel(rw_estimator=prim)):.3f}"
+        )
+    where = (
+        f"{an.attrs.get('rw_group', '')} {an.attrs.get('rw_start_s', 0):.0f}-"
+        f"{an.attrs.get('rw_end_s', 0):.0f} s"
+    )
+    n = rm.sizes["rw_seed"]
+    text = (
+        f"on the paper's window ({where}), mean over {n} noise seeds: "
+        + ", ".join(f"{k}: {v:.3f}" for k, v in means.items())
+        + f"; {_paired_differences(per, f'{n} noise seeds')}{chain}"
+    )
+    return text, _c9_agreement(means, per if n >= 2 else None)
+
+
+def _paired_differences(per: dict[str, np.ndarray], over: str) -> str:
+    """Each rank's RMSE minus rank 6's, paired by sample or seed: mean and 95 % t-interval."""
     ref = next((k for k in per if k.endswith(" 6")), None)
     if ref is None:
         return "no rank 6 to compare with"
@@ -643,11 +685,7 @@ def _paired_differences(per: dict[str, np.ndarray]) -> str:
             continue
         lo, mid, hi = _t_interval(x - per[ref])
         parts.append(f"{k} - {ref}: {mid:+.3f} [{lo:+.3f}, {hi:+.3f}]")
-    n = len(per[ref])
-    return (
-        f"paired differences, 95 % t-intervals over the {n} samples (one noise seed each): "
-        + "; ".join(parts)
-    )
+    return f"paired differences, 95 % t-intervals over the {over}: " + "; ".join(parts)
 
 
 def _t_interval(d: np.ndarray) -> tuple[float, float, float]:
