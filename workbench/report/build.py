@@ -529,7 +529,7 @@ def _document(inp: Inputs, out: Path, title, say) -> tuple[Document, list[dict]]
     for name in ("forecast_skill", "natural_periods"):
         if name in by_name:
             doc.add(by_name[name])
-    _add(doc, skipped, "natural periods", lambda: T.natural_periods(inp))
+    _add(doc, skipped, "natural_periods", lambda: T.natural_periods(inp))  # the figure's item
     # ------------------------------------------------------------ study
     if inp.study is not None:
         doc.h(2, "3. Optuna study of the filter settings")
@@ -577,7 +577,8 @@ def _add(doc: Document, skipped: list, what: str, make: Callable) -> None:
         skipped.append({"item": what, "reason": str(exc)})
         return
     if got is None:
-        skipped.append({"item": what, "reason": "the results do not vary or hold it"})
+        if not any(s["item"] == what for s in skipped):  # a figure of the same name said why
+            skipped.append({"item": what, "reason": "the results do not vary or hold it"})
         return
     for t in got if isinstance(got, list) else [got]:
         doc.add(t)

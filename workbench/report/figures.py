@@ -572,25 +572,40 @@ def fig10_AB(inputs: Inputs, out_dir: Path) -> Figure:  # noqa: N802
     rows = [_short(str(n)) for n in ds["row"].values]
     cols = [_short(str(n)) for n in ds["col"].values]
     ins = [str(n) for n in ds["input"].values]
-    fig, ax = _new(1, 2, (12, 6.2), width_ratios=[16, 3.2])
+    from matplotlib.colors import SymLogNorm
+
+    dropped = [n for n in ins if n in str(ds.attrs.get("rom_dropped_inputs", "[]"))]
+    ins = [f"{n}\n(dropped)" if n in dropped else n for n in ins]
+    fig, ax = _new(1, 2, (12.5, 6.4), width_ratios=[16, 3.6])
     for a, M, xt, title in ((ax[0, 0], A, cols, "A"), (ax[0, 1], B, ins, "B")):
         v = float(np.nanmax(np.abs(M))) or 1.0
-        im = a.imshow(M, cmap="RdBu_r", vmin=-v, vmax=v, aspect="auto", interpolation="nearest")
-        a.set_xticks(range(len(xt)), xt, rotation=90, fontsize=7)
+        kw = (
+            {"vmin": -v, "vmax": v}
+            if title == "A"
+            else {"norm": SymLogNorm(v / 100, vmin=-v, vmax=v)}
+        )
+        im = a.imshow(M, cmap="RdBu_r", aspect="auto", interpolation="nearest", **kw)
+        a.set_xticks(range(len(xt)), xt, rotation=90 if title == "A" else 0, fontsize=7)
         a.set_yticks(range(len(rows)), rows, fontsize=7)
         a.set_title(f"{title} ({M.shape[0]} x {M.shape[1]})", fontsize=10)
         a.set_xlabel("input" if title == "B" else "state (column)")
-        fig.colorbar(im, ax=a, shrink=0.8, label=f"{title} entry (normalized, -)")
+        scale = "" if title == "A" else ", symmetric log"
+        fig.colorbar(im, ax=a, shrink=0.8, label=f"{title} entry (normalized, -{scale})")
+    for (i, j), b in np.ndenumerate(B):  # 32 numbers: written in their cells
+        ax[0, 1].text(j, i, f"{b:.2g}", ha="center", va="center", fontsize=6)
     ax[0, 0].set_ylabel("state (row)")
     rank = _settings(ds).get("rank", "")
-    dropped = str(ds.attrs.get("rom_dropped_inputs", "[]"))
     drop = ""
-    if dropped not in ("[]", ""):
-        drop = f" Inputs dropped from the fit (constant over the window): {dropped}."
+    if dropped:
+        drop = (
+            f" Inputs dropped from the fit (constant over the window, their column is zero): "
+            f"{', '.join(dropped)}."
+        )
     cap = (
         f"Fig. 10: state matrix A and input matrix B of the rank-{rank} DMDc identified on the "
         f"{_dlc(ds, 0)} window {_win(ds, 'rom_window', (1685, 1700))} (z-scored states and inputs;"
-        f" diverging colour scale centred at 0, each panel symmetric about 0).{drop}" + _source(ds)
+        f" diverging colour scales centred at 0; B's symmetric-log, linear within 1 % of its "
+        f"largest entry, with every entry written in its cell).{drop}" + _source(ds)
     )
     return _save(fig, out_dir, "fig10_AB", cap)
 
@@ -709,8 +724,11 @@ def _forecast(inputs, out_dir, name, i, panels, paper) -> Figure:
         f"{paper}: DMD (no input, {rk}) fitted on the first {n_tr} clean, z-scored snapshots of "
         f"{dlc} from {t0:.0f} s; blue: its reconstruction with optimal amplitudes, red: the "
         f"forecast from the last training snapshot ({runs}); the vertical line is the end of "
-        f"the training window. RMS forecast error over the first 2 s, relative to the training "
-        f"std: {e2}." + _source(ds)
+        f"the training window. The forecast starts from the last snapshot's projection onto the "
+        f"{rk} modes (what an online twin knows), the reconstruction from amplitudes fitted to "
+        "the whole window: the step between the two lines at the vertical line is that "
+        "difference, not a jump of the forecast. RMS forecast error over the first 2 s, "
+        f"relative to the training std: {e2}." + _source(ds)
     )
     return _save(fig, out_dir, name, cap)
 
@@ -1385,6 +1403,41 @@ _PROTOCOL_KEYS = (
 )
 
 
+def _clip_outliers(a, groups: list[list[np.ndarray]], factor: float = 10.0) -> str:
+    """Cap a log axis at ``factor`` x the largest median; mark what lies above (caption note).
+
+    The truth protocol's DMD prior can be off by orders of magnitude on a few samples (the
+    clean-state identification at L = 100 is ill-posed there); drawn to scale, those squash
+    every other box to a line.
+    """
+    vals = [np.asarray(x, float) for g in groups for x in g]
+    meds = [float(np.nanmedian(x)) for x in vals if np.isfinite(x).any()]
+    if not meds:
+        return ""
+    top = factor * max(meds)
+    above = [(i, j, x[x > top]) for i, g in enumerate(groups) for j, x in enumerate(g)]
+    above = [(i, j, v) for i, j, v in above if v.size]
+    if not above:
+        return ""
+    a.set_ylim(top=top)
+    n = len(groups[0])
+    for i, j, v in above:
+        xpos = i + (j - (n - 1) / 2) * 0.75 / n  # as _boxes places series j
+        a.plot([xpos], [top], marker="^", color="k", ms=6, clip_on=False, zorder=5)
+        a.annotate(
+            f"{v.size} above, max {v.max():.3g}",
+            (xpos, top),
+            xytext=(4, -10),
+            textcoords="offset points",
+            fontsize=7,
+        )
+    total = sum(v.size for _, _, v in above)
+    return (
+        f" The axis stops at {top:.3g} ({factor:g} x the largest median); {total} value(s) "
+        f"above it are marked with a triangle and their maximum."
+    )
+
+
 def protocols(inputs: Inputs, out_dir: Path) -> Figure:
     """Overall RMSE of the DMD prior and the primary filter under the three protocols.
 
@@ -1433,11 +1486,12 @@ def protocols(inputs: Inputs, out_dir: Path) -> Figure:
     a.set_yscale("log")
     a.grid(axis="y", alpha=0.3)
     a.set_title(f"protocols over {len(keep)} common samples", fontsize=10)
+    clip = _clip_outliers(a, groups)
     cap = (
         f"Overall RMSE (8 displacement channels, normalized units) of the DMD prior and "
         f"{_label(prim)} when the windowed model is identified on the clean truth, the noisy "
         f"measurement or the filter's own estimate, over the {len(keep)} common samples "
-        f"({_span(keep)}; log scale); other settings as {_describe(res, b)}." + _source(res)
+        f"({_span(keep)}; log scale); other settings as {_describe(res, b)}.{clip}" + _source(res)
     )
     return _save(fig, out_dir, "protocols", cap)
 
@@ -1636,6 +1690,28 @@ def study_history(inputs: Inputs, out_dir: Path) -> Figure:
     return _save(fig, out_dir, "study_history", cap)
 
 
+def _log_ticks(x: np.ndarray):
+    """At least three readable ticks on a log axis over the values (None: no finite values).
+
+    Matplotlib's LogLocator leaves a single tick on a span of less than a decade (a study's
+    0.3-3 range of ``r0_scale``); 1-2-5 steps are used, then 1-2-3-5, then 1..9.
+    """
+    from matplotlib.ticker import FixedLocator
+
+    x = x[np.isfinite(x) & (x > 0)]
+    if not x.size:
+        return None
+    lo, hi = float(x.min()), float(x.max())
+    for mant in ((1, 2, 5), (1, 2, 3, 5), tuple(range(1, 10))):
+        ticks = [m * 10.0**e for e in range(-6, 7) for m in mant]
+        inside = [t for t in ticks if lo <= t <= hi]
+        if len(inside) > 8:  # several decades: the default locator reads well
+            return None
+        if len(inside) >= 3:
+            return FixedLocator(inside)
+    return FixedLocator(inside) if inside else None
+
+
 def study_params(inputs: Inputs, out_dir: Path) -> Figure:
     """Small multiples of the objective against each tuned parameter.
 
@@ -1685,7 +1761,7 @@ def study_params(inputs: Inputs, out_dir: Path) -> Figure:
             xs = x.astype(float)
             if spec.get("log"):
                 a.set_xscale("log")
-                a.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+                a.xaxis.set_major_locator(_log_ticks(xs) or LogLocator(subs=(1.0, 2.0, 5.0)))
                 a.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
                 a.xaxis.set_minor_formatter(NullFormatter())
         m = done & np.isfinite(xs)
