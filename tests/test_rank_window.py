@@ -83,3 +83,10 @@ def test_analysis_settings_do_not_change_an_estimation_jobs_hash():
     assert science_of(est) == science_of(other)
     an = OmegaConf.merge(est, {"job": "analysis"})
     assert science_of(an) != science_of(OmegaConf.merge(an, {"analysis": {"rank_seeds": 1}}))
+
+
+def test_a_window_sample_is_selectable_beside_matrix_samples():
+    from workbench.data.cases import select_samples
+
+    got = [s.sample for s in select_samples(["S1", "dlc2@1600-1700"])]
+    assert got == ["S1", "DLC2@1600-1700"]

@@ -447,7 +447,8 @@ def select_samples(selection: str | int | list | tuple | None) -> list[Sample]:
     ----------
     selection : str, int, sequence or None
         ``None`` or ``"all"``: every sample; a group (DLC) name: all its samples; a sample id;
-        a segment letter set like ``"segments:AB"`` (the paper's matrix); or a list of these.
+        a window ``"DLC2@1600-1700"`` (:func:`window_sample`); a segment letter set like
+        ``"segments:AB"`` (the paper's matrix); or a list of these.
 
     Returns
     -------
@@ -468,6 +469,8 @@ def select_samples(selection: str | int | list | tuple | None) -> list[Sample]:
 
 def _select_one(s: str, item) -> list[Sample]:
     samples = _samples()
+    if "@" in s:  # a window sample, GROUP@T0-T1
+        return [window_sample(s)]
     if _lookup(s, samples) is not None:
         return [_lookup(s, samples)]
     group = _lookup(s, _cases())

@@ -1694,15 +1694,15 @@ def _log_ticks(x: np.ndarray):
     """At least three readable ticks on a log axis over the values (None: no finite values).
 
     Matplotlib's LogLocator leaves a single tick on a span of less than a decade (a study's
-    0.3-3 range of ``r0_scale``); 1-2-5 steps are used, then 1-2-3-5, then 1..9.
+    0.6-1.8 range of ``r0_scale``); 1-2-5 steps are used, then finer ones.
     """
     from matplotlib.ticker import FixedLocator
 
     x = x[np.isfinite(x) & (x > 0)]
     if not x.size:
         return None
-    lo, hi = float(x.min()), float(x.max())
-    for mant in ((1, 2, 5), (1, 2, 3, 5), tuple(range(1, 10))):
+    lo, hi = float(x.min()), float(x.max())  # ticks inside the data: always in view
+    for mant in ((1, 2, 5), (1, 2, 3, 5), (1, 1.5, 2, 3, 5, 7), tuple(range(1, 10))):
         ticks = [m * 10.0**e for e in range(-6, 7) for m in mant]
         inside = [t for t in ticks if lo <= t <= hi]
         if len(inside) > 8:  # several decades: the default locator reads well
