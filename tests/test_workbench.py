@@ -330,7 +330,9 @@ def test_combine_needs_job_files(tmp_path):
 def test_analysis_jobs_are_written_beside_the_combined_results(tmp_path):
     exp = tmp_path / "exp"
     short = ["analysis.rank_window=DLC2@1600-1606", "analysis.rank_seeds=1"]
-    p = wb(["-m", "job=analysis,estimate", "filter=kf,sage_husa", "series=none", *TINY, *short], exp)
+    p = wb(
+        ["-m", "job=analysis,estimate", "filter=kf,sage_husa", "series=none", *TINY, *short], exp
+    )
     assert p.returncode == 0, p.stderr
     (sweep_dir,) = (exp / "sweeps" / "adhoc").iterdir()
     ds = xr.load_dataset(sweep_dir / "results.nc")
