@@ -18,7 +18,7 @@ from workbench.data import (
 )
 from workbench.data.simulate import SimulatorParams
 from workbench.data.simulate.linear import linearize, physics_inputs, with_drag
-from workbench.data.sources import _model
+from workbench.data.sources import simulator_model
 from workbench.errors import ConfigError
 from workbench.estimate import EstimationConfig, estimate
 from workbench.filters.steady import riccati_doubling, run_steady_state, steady_state_gain
@@ -26,7 +26,7 @@ from workbench.filters.steady import riccati_doubling, run_steady_state, steady_
 
 @pytest.fixture(scope="module")
 def model():
-    return _model(SimulatorParams())
+    return simulator_model(SimulatorParams())
 
 
 def test_linearisation_is_stable_and_reproduces_the_nonlinear_response(model):

@@ -14,7 +14,7 @@ from workbench.data.simulate import SimulationOptions, SimulatorParams
 from workbench.data.simulate.params import NATURAL_PERIOD_TARGETS
 from workbench.data.simulate.waves import jonswap, synthesize, wave_components
 from workbench.data.simulate.wind import hub_wind, kaimal, turbulence_sigma
-from workbench.data.sources import _model
+from workbench.data.sources import simulator_model
 from workbench.errors import ConfigError
 
 TARGETS = {k: v for k, v in NATURAL_PERIOD_TARGETS.items() if k != "tower"}
@@ -22,7 +22,7 @@ TARGETS = {k: v for k, v in NATURAL_PERIOD_TARGETS.items() if k != "tower"}
 
 @pytest.fixture(scope="module")
 def model():
-    return _model(SimulatorParams())
+    return simulator_model(SimulatorParams())
 
 
 @pytest.fixture(scope="module")

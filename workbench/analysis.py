@@ -55,7 +55,7 @@ from workbench.data.schema import DISPLACEMENTS, DT, INPUTS, STATES, state_matri
 from workbench.errors import ConfigError
 from workbench.models.dmd import fit_dmd
 from workbench.models.dmdc import fit_dmdc, predict
-from workbench.models.frequency import _refine, welch
+from workbench.models.frequency import refine_peak, welch
 
 #: Attribute that tells a stored analysis from an estimation result.
 KIND = "paper_analysis"
@@ -337,12 +337,12 @@ def paper_analysis(config: AnalysisConfig | None = None, source=None) -> xr.Data
         hv = win["PtfmHeave"].values
         w_fft, a_fft = _fft(hv, DT)
         fft_amp.append(a_fft)
-        fft_pk.append(2 * np.pi * _refine(w_fft / (2 * np.pi), a_fft**2))
+        fft_pk.append(2 * np.pi * refine_peak(w_fft / (2 * np.pi), a_fft**2))
         wwin = _span(recs[d], *cfg.welch_window)["PtfmHeave"].values
         nper = min(cfg.welch_nperseg, wwin.size)
         f_w, p_w = welch(wwin, fs=1 / DT, nperseg=nper, nfft=8 * nper)
         psd.append(p_w)
-        w_pk.append(2 * np.pi * _refine(f_w, p_w))
+        w_pk.append(2 * np.pi * refine_peak(f_w, p_w))
     keep_fft = w_fft <= 3.0
     keep_w = 2 * np.pi * f_w <= 3.0
     coords["mode"] = np.arange(len(STATES))
@@ -542,14 +542,14 @@ def _natural(source) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray, np.
     """Natural periods of the built-in simulator and their targets (NaN for other sources)."""
     from workbench.data.simulate import SimulatorParams
     from workbench.data.simulate.params import NATURAL_PERIOD_TARGETS
-    from workbench.data.sources import BuiltinSource, _model
+    from workbench.data.sources import BuiltinSource, simulator_model
 
     dofs = list(NATURAL_PERIOD_TARGETS)
     nan = np.full(len(dofs), np.nan)
     if source is not None and not isinstance(source, BuiltinSource):
         return dofs, nan, nan.copy(), nan.copy(), nan.copy()
     params = getattr(source, "params", None) or SimulatorParams()
-    modes = {m["dof"]: m for m in _model(params).natural_modes()}
+    modes = {m["dof"]: m for m in simulator_model(params).natural_modes()}
     per = np.array([modes[d]["period"] if d in modes else np.nan for d in dofs])
     zeta = np.array([modes[d]["damping_ratio"] if d in modes else np.nan for d in dofs])
     lo = np.array([NATURAL_PERIOD_TARGETS[d][0] for d in dofs], float)

@@ -247,13 +247,13 @@ class PhysicsBaseline:
         cache_size: int = 32,
     ):
         from workbench.data.simulate import SimulatorParams
-        from workbench.data.sources import _model
+        from workbench.data.sources import simulator_model
 
         if not (isinstance(cache_size, int) and cache_size >= 1):
             raise ConfigError(f"cache_size must be a positive integer, got {cache_size!r}.")
         self.params = params if params is not None else SimulatorParams()
         self.settings = settings if settings is not None else PhysicsSettings()
-        self.model = _model(self.params)
+        self.model = simulator_model(self.params)
         self.cache_size = cache_size
         self._linear: OrderedDict[tuple, LinearModel] = OrderedDict()
         self._static: dict[tuple, np.ndarray] = {}

@@ -104,9 +104,9 @@ def cmd_stats(args: argparse.Namespace, con: Console) -> int:
 def cmd_periods(args: argparse.Namespace, con: Console) -> int:  # noqa: ARG001
     """Print the natural periods of the parked linearisation beside their targets."""
     from workbench.data.simulate import SimulatorParams
-    from workbench.data.sources import _model
+    from workbench.data.sources import simulator_model
 
-    modes = _model(SimulatorParams()).natural_modes()
+    modes = simulator_model(SimulatorParams()).natural_modes()
     t = Table(title="Natural periods of the built-in simulator (parked linearisation)")
     for col in ("DOF", "period (s)", "frequency (Hz)", "damping ratio", "target (s)", "ok"):
         t.add_column(col, justify="right" if col != "DOF" else "left")

@@ -86,7 +86,7 @@ class BuiltinSource:
                 case.duration,
             )
             ds = simulate_record(
-                case, self._params(), self._options(), model=_model(self._params())
+                case, self._params(), self._options(), model=simulator_model(self._params())
             )
             ds.attrs["workbench_version"] = __version__
             return ds
@@ -104,8 +104,19 @@ class BuiltinSource:
 
 
 @cache
-def _model(params):
-    """One assembled simulator per parameter set and process (mooring table from the cache)."""
+def simulator_model(params):
+    """One assembled simulator per parameter set and process (mooring table from the cache).
+
+    Parameters
+    ----------
+    params : SimulatorParams
+        The simulator's parameters.
+
+    Returns
+    -------
+    FOWTModel
+        Cached per parameter set: later calls return the same object.
+    """
     from workbench.data.simulate import FOWTModel
     from workbench.data.simulate.mooring import mooring_table
 

@@ -113,7 +113,20 @@ def constant_inputs(u: np.ndarray, const_tol: float = 1e-9) -> np.ndarray:
     return spread <= const_tol * scale
 
 
-def _check_inputs(x: np.ndarray, u: object) -> np.ndarray:
+def check_inputs(x: np.ndarray, u: object) -> np.ndarray:
+    """The inputs as a 2-D (m, N - 1 or N) float array, or one DataError naming the shape.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        (n, N) snapshots.
+    u : array_like
+        (m, N - 1) or (m, N) inputs; a 1-D array is one input.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
     ua = np.asarray(u, dtype=float)
     if ua.ndim == 1:
         ua = ua[None, :]
@@ -182,7 +195,7 @@ def fit_dmdc(
         raise ConfigError(f"unknown DMDc method {method!r}; expected one of {', '.join(METHODS)}.")
     x = as_snapshots(snapshots, min_cols=3)
     dt = check_dt(dt)
-    u = _check_inputs(x, inputs)
+    u = check_inputs(x, inputs)
     n, m = x.shape[0], u.shape[0]
     if not (ridge >= 0 and np.isfinite(ridge)):
         raise ConfigError(f"ridge must be a non-negative number, got {ridge!r}.")
@@ -311,5 +324,5 @@ def residuals(model: DMDcModel, snapshots: np.ndarray, inputs: np.ndarray) -> np
         (n, N - 1) residuals (their covariance is the default Q0 of the filter).
     """
     x = as_snapshots(snapshots)
-    u = _check_inputs(x, inputs)
+    u = check_inputs(x, inputs)
     return x[:, 1:] - (model.A @ x[:, :-1] + model.B @ u)

@@ -46,7 +46,21 @@ class FrequencyCheck:
         return abs(self.omega_dmd - self.omega_welch) / self.omega_welch
 
 
-def _refine(freqs: np.ndarray, power: np.ndarray) -> float:
+def refine_peak(freqs: np.ndarray, power: np.ndarray) -> float:
+    """Frequency of the largest peak (DC excluded), refined by a parabola through log power.
+
+    Parameters
+    ----------
+    freqs : numpy.ndarray
+        Evenly spaced frequencies.
+    power : numpy.ndarray
+        Power at ``freqs``.
+
+    Returns
+    -------
+    float
+        The refined peak frequency, in the units of ``freqs``.
+    """
     k = int(np.argmax(power[1:])) + 1
     if 1 <= k < power.size - 1:
         a, b, c = np.log(power[k - 1 : k + 2] + 1e-300)
@@ -77,7 +91,7 @@ def fft_peak(signal: np.ndarray, dt: float, pad: int = 16) -> float:
     x = (x - x.mean()) * np.hanning(x.size)
     nfft = pad * x.size
     spec = np.abs(np.fft.rfft(x, nfft)) ** 2
-    return 2 * np.pi * _refine(np.fft.rfftfreq(nfft, dt), spec)
+    return 2 * np.pi * refine_peak(np.fft.rfftfreq(nfft, dt), spec)
 
 
 def welch(
@@ -141,7 +155,7 @@ def welch_peak(signal: np.ndarray, dt: float, nperseg: int) -> float:
         rad/s, refined by parabolic interpolation of the log PSD.
     """
     f, p = welch(np.asarray(signal, float), fs=1.0 / dt, nperseg=nperseg, nfft=8 * nperseg)
-    return 2 * np.pi * _refine(f, p)
+    return 2 * np.pi * refine_peak(f, p)
 
 
 def dominant_dmd_frequency(snapshots: np.ndarray, dt: float, channel: int) -> float:

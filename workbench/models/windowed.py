@@ -51,7 +51,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from workbench.errors import ConfigError, DataError
 from workbench.models._checks import as_snapshots, check_dt, check_rank
-from workbench.models.dmdc import METHODS, DMDcModel, _check_inputs
+from workbench.models.dmdc import METHODS, DMDcModel, check_inputs
 
 REFRESH = ("every", "every_n", "threshold", "never")
 SOURCES = ("measurement", "estimate", "truth")
@@ -509,7 +509,7 @@ class WindowedDMDc:
         # row-major copies: the window views and the per-window input ranges then run along
         # contiguous memory (a transposed record made the constant-input test ~10 us/window)
         self.x = np.ascontiguousarray(as_snapshots(snapshots))
-        self.u = np.ascontiguousarray(_check_inputs(self.x, inputs))
+        self.u = np.ascontiguousarray(check_inputs(self.x, inputs))
         if not config.fast:
             raise ConfigError(
                 f"the batched W-DMD handles ls/proctor without kinematic or "
