@@ -194,3 +194,13 @@ def test_bad_data():
         fit_dmd(damped_record()[0], 0.0)
     with pytest.raises(ConfigError, match="delay depth"):
         fit_hankel_dmd(damped_record()[0], DT, d=0)
+
+
+def test_a_samples_first_record_is_refused_with_its_transpose_named():
+    from workbench.data import load_sample, state_matrix
+    from workbench.errors import DataError
+
+    x = state_matrix(load_sample("S5"), "truth")  # (N, 16), samples first
+    with pytest.raises(DataError, match=r"pass its transpose \(X.T\)"):
+        fit_dmd(x, dt=0.025, rank=6)
+    assert fit_dmd(x.T, dt=0.025, rank=6).rank == 6

@@ -6,14 +6,26 @@ import numbers
 
 import numpy as np
 
+from workbench.data.schema import STATES
 from workbench.errors import ConfigError, DataError
 
 
 def as_snapshots(x: object, name: str = "snapshots", min_cols: int = 2) -> np.ndarray:
-    """A finite 2-D float array with snapshots as columns, shape (n, N)."""
+    """A finite 2-D float array with snapshots as columns, shape (n, N).
+
+    A (N, 16) array with N > 16 is refused: it is a samples-first record (the layout of
+    :func:`workbench.data.state_matrix`) passed without its transpose, which would otherwise be
+    fitted silently as N "states" over 16 snapshots.
+    """
     a = np.asarray(x, dtype=float)
     if a.ndim != 2:
         raise DataError(f"{name} must be a 2-D array (states x snapshots), got shape {a.shape}.")
+    if a.shape[1] == len(STATES) and a.shape[0] > a.shape[1]:  # a samples-first (N, 16) record
+        raise DataError(
+            f"{name} has shape {a.shape}: that looks like a record of {a.shape[0]} samples x "
+            f"{len(STATES)} states (state_matrix's layout); identification expects states x "
+            "snapshots: pass its transpose (X.T)."
+        )
     if a.shape[1] < min_cols:
         raise DataError(f"{name} has {a.shape[1]} snapshot(s); at least {min_cols} are needed.")
     bad = ~np.isfinite(a)
