@@ -37,6 +37,21 @@ series: auto      # time series kept: auto (all for <= 4 samples, else S1, S5, S
 sweep_name: adhoc # name of the sweep folder (sweep files set it)
 
 hydra:
+  help:
+    app_name: python -m workbench
+    header: |+
+      python -m workbench: one state-estimation experiment (W-DMD + the Kalman filter family) on
+      the configured samples, or a sweep of them (-m / +sweep=...). Prints the results table and
+      writes result.nc and run.json under experiments/runs/ (sweeps: experiments/sweeps/).
+
+      Examples:
+        python -m workbench case.samples=S26 filter=kf model.rank=8
+        python -m workbench data=openfast data.dir=../shared/data/openfast-iea15 case.samples=S2
+        python -m workbench +sweep=rank        (ranks 3/4/6/8; also window, alpha, threshold, matrix, paper)
+      Settings are Hydra overrides, key=value; the groups and every key are listed below.
+    footer: |-
+      Docs: README.md and docs/ (docs/experiments.md for configs and sweeps). Bad input: one
+      sentence on stderr and exit code 2; WORKBENCH_DEBUG=1 shows the traceback.
   searchpath:  # tuned configs written by `python -m workbench.tune` (filter=tuned_<study>)
     - file://${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/studies/conf
   run:

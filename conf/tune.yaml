@@ -16,6 +16,20 @@ defaults:
 worker: 0           # worker index (each trial's sampler seed: study.seed, worker, trial position)
 
 hydra:
+  help:
+    app_name: python -m workbench.tune
+    header: |+
+      python -m workbench.tune: an Optuna study of the filter settings (SQLite storage under
+      experiments/studies/<study.name>/; resumes where it stopped). Trials run on the study's
+      training samples; the best settings are checked on its test samples and exported
+      (trials.nc, summary.json, filter=tuned_<study.name>).
+
+      Examples:
+        python -m workbench.tune study.n_trials=40
+        python -m workbench.tune data=openfast data.dir=../shared/data/openfast-iea15 study.name=astkf_openfast
+        python -m workbench.tune -m worker=range(2) study.storage=journal hydra/launcher=joblib
+    footer: |-
+      Docs: docs/tuning.md. Bad input: one sentence on stderr and exit code 2.
   run:
     dir: ${oc.env:WORKBENCH_EXPERIMENTS_DIR,experiments}/studies/${wb_name:${study.name},study.name}/logs/${now:%Y-%m-%d_%H-%M-%S}_${oc.env:WORKBENCH_LAUNCH_ID,0}
   sweep:

@@ -144,3 +144,20 @@ def test_the_offline_protocol_runs_from_the_command_line_with_a_partial_layout(t
     p = run(["protocol=offline", layout, "case.segment_s=10", "save=false"], tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     assert "offline protocol" in p.stdout and "TTDspFA" in p.stdout
+
+
+@pytest.mark.parametrize(
+    ("module", "text"),
+    [
+        ("workbench", "one state-estimation experiment"),
+        ("workbench.tune", "an Optuna study of the filter settings"),
+        ("workbench.report", "--out"),
+        ("workbench.runs", "list,show,compare,collect"),
+        ("workbench.live", "--sample"),
+        ("workbench.data", "stats,generate,periods"),
+    ],
+)
+def test_every_command_describes_itself_in_its_help(module, text, tmp_path):
+    p = run(["--help"], tmp_path, module=module)
+    assert p.returncode == 0, p.stderr
+    assert text in p.stdout and "powered by Hydra" not in p.stdout
