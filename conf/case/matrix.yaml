@@ -1,5 +1,6 @@
 # The whole DLC matrix: 8 load cases x 4 segments = 32 samples, batched in one job.
+defaults:
+  - default
+  - _self_
 name: matrix
 samples: all
-history_s: 20.0
-segment_s: 40.0

@@ -1,7 +1,6 @@
 # @package _global_
 # Paper point: Sage-Husa forgetting factor alpha = 0.02, segment-A samples.
-case:
-  name: segments_A
-  samples: "segments:A"
+defaults:
+  - override /case: segments_a
 filter:
   alpha: 0.02

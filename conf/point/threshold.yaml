@@ -1,7 +1,6 @@
 # @package _global_
 # Paper point: threshold-triggered refresh (k = 3), segment-A samples.
-case:
-  name: segments_A
-  samples: "segments:A"
+defaults:
+  - override /case: segments_a
 model:
   refresh: threshold

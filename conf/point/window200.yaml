@@ -1,7 +1,6 @@
 # @package _global_
 # Paper point: window L = 200 snapshots, segment-A samples.
-case:
-  name: segments_A
-  samples: "segments:A"
+defaults:
+  - override /case: segments_a
 model:
   window: 200
