@@ -323,11 +323,14 @@ def sample_meta(results: xr.Dataset, sample: str) -> dict:
 
 
 def analysis_settings(ds: xr.Dataset) -> dict:
-    """The analysis settings (``AnalysisConfig`` as stored, a Python literal), {} if unreadable."""
-    import ast
+    """The analysis settings (``AnalysisConfig`` as stored, JSON), {} if unreadable.
+
+    Windows come back as lists ``[start, end]`` (JSON has no tuples).
+    """
+    import json
 
     try:
-        out = ast.literal_eval(str(ds.attrs.get("settings", "{}")))
-    except (ValueError, SyntaxError):
+        out = json.loads(str(ds.attrs.get("settings", "{}")))
+    except ValueError:
         return {}
     return out if isinstance(out, dict) else {}
