@@ -25,7 +25,7 @@ LAYERS = {
     "analysis": 6,
     "rank_window": 6,
     "results": 7,
-    "tables": 7,
+    "summary": 7,
     "config": 8,
     "hydra_callbacks": 8,
     "runs": 9,

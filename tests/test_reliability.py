@@ -311,7 +311,7 @@ def test_a_damaged_job_keeps_its_place_beside_finished_ones(tmp_path):
 
 def test_notes_name_an_estimate_that_turned_nan_and_skip_analyses():
     from workbench.estimate import diverged_estimates
-    from workbench.tables import notes
+    from workbench.summary import notes
 
     truth = np.ones((1, 50, 16))
     overall = np.array([[[0.4, 0.4, 0.4], [0.2, 0.2, 0.2], [np.nan, np.nan, np.nan]]])

@@ -41,7 +41,7 @@ from workbench.config import (  # noqa: F401 - re-exported for the entry points 
     source_from_cfg,
 )
 from workbench.errors import ConfigError, StorageError
-from workbench.tables import analysis_summary, fmt, fmt_pct, notes
+from workbench.summary import analysis_summary, fmt, fmt_pct, notes
 
 log = logging.getLogger("workbench")
 
@@ -133,7 +133,7 @@ def run(cfg: DictConfig) -> int:
     from workbench.data import shared_records
     from workbench.estimate import estimate
     from workbench.results import execute, swept_from_overrides
-    from workbench.tables import results_table, samples_table
+    from workbench.summary import results_table, samples_table
 
     t0 = time.perf_counter()
     hc = HydraConfig.get()

@@ -87,7 +87,7 @@ def jobs_table(provs: list[dict], title: str = "") -> object:
     """
     from rich.table import Table
 
-    from workbench.tables import fmt
+    from workbench.summary import fmt
 
     keys: list[str] = []
     for p in provs:

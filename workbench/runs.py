@@ -219,11 +219,11 @@ def cmd_show(args) -> int:
     tab.add_row("packages", ", ".join(f"{k} {v}" for k, v in pk.items()))
     con.print(tab)
     if ds is not None and ds.attrs.get("result_kind") == "paper_analysis":
-        from workbench.tables import analysis_summary
+        from workbench.summary import analysis_summary
 
         con.print(analysis_summary(ds))
     elif ds is not None:
-        from workbench.tables import results_table, samples_table
+        from workbench.summary import results_table, samples_table
 
         sq = (
             ds.squeeze(drop=True) if any(ds.sizes[d] == 1 for d in ds.dims if d != "sample") else ds
