@@ -1,7 +1,7 @@
 """The report never deletes what it did not write and never leaves half a report.
 
 Builds here use a stand-in for the document (two small matplotlib figures saved through the
-report's own ``_save``, every input variable read, one table), so a build takes milliseconds;
+report's own ``save``, every input variable read, one table), so a build takes milliseconds;
 everything around it is the real code: the check of the output folder, the hidden folder, the
 swap, the repair of what a killed build left, the fault handling. Kills and faults run in a
 forked child with the shared fault harness (tests/faultinject/sitecustomize.py) installed in it:
@@ -65,11 +65,11 @@ def _write_inputs(folder: Path) -> dict[str, Path]:
 
 
 def _stand_in(inp, out, title, say):
-    """Read every input variable, save two figures through the report's ``_save``."""
+    """Read every input variable, save two figures through the report's ``save``."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure as MplFigure
 
-    from workbench.report import figures as F
+    from workbench.report.figures import common as F
 
     for ds in (inp.results, inp.analysis, inp.study):
         for v in ds.data_vars if ds is not None else []:
@@ -80,7 +80,7 @@ def _stand_in(inp, out, title, say):
         fig = MplFigure(figsize=(1, 1))
         FigureCanvasAgg(fig)
         fig.subplots().plot([0, 1])
-        doc.add(F._save(fig, out / "figures", name, "a line"))
+        doc.add(F.save(fig, out / "figures", name, "a line"))
     doc.add(Table("t", "a table", ["a"], [[1]]))
     return doc, []
 
@@ -267,7 +267,7 @@ def test_an_earlier_report_or_an_empty_folder_is_replaced(tmp_path, nc, earlier)
 
 # --------------------------------------------------------------------------- kills
 KILLS = {  # name: (fault, atomic exchange?, what is at the final name right after the kill)
-    "while drawing": ("kill:workbench.report.figures._save:2", True, "old"),
+    "while drawing": ("kill:workbench.report.figures.common.save:2", True, "old"),
     "before the exchange": ("kill:workbench.report.build._exchange:1", True, "old"),
     "after the exchange": ("kill:rmtree:1", True, "new"),
     "while deleting the old": ("kill:unlink:2", True, "new"),
