@@ -87,7 +87,7 @@ def _stand_in(inp, out, title, say):
 
 @pytest.fixture(autouse=True)
 def stand_in(monkeypatch):
-    monkeypatch.setattr(build, "_document", _stand_in)
+    monkeypatch.setattr(build, "document", _stand_in)
 
 
 @pytest.fixture

@@ -3,7 +3,8 @@
 The output folder ``NAME`` holds ``index.md`` (figures linked from ``figures/``), ``index.html``
 (self-contained: figures inlined), ``figures/*.png`` and ``report.json``: the inputs, the
 skipped items, the timings, and the manifest that marks the folder as a report,
-``"workbench_report": 1`` with the list of ``files`` the report wrote.
+``"workbench_report": 1`` with the list of ``files`` the report wrote. What the document says
+(its sections, tables and figures in order) is :func:`workbench.report.contents.document`.
 
 A build never deletes what a report did not write, never leaves half a report under ``NAME``,
 and repairs what a killed build left behind. The decisions:
@@ -72,37 +73,14 @@ import time
 from collections.abc import Callable
 from pathlib import Path, PurePosixPath
 
-import numpy as np
-
 from workbench import __version__
 from workbench.errors import DataError, StorageError
 from workbench.fsio import DIR_MODE, ensure_dir, guarded, pid_exists, storage_sentence
-from workbench.reference import paper
-from workbench.report import tables as T
-from workbench.report.document import Document, Figure, Table
-from workbench.report.inputs import PAPER_COMMAND, Inputs, MissingInput, load_inputs, reading
-from workbench.report.select import base, describe_base, primary
-from workbench.report.spectral import spectral_table
+from workbench.report.contents import document
+from workbench.report.document import Figure
+from workbench.report.figures import PAPER_FIGURES
+from workbench.report.inputs import Inputs, load_inputs, reading
 from workbench.results import now_iso
-
-#: Paper figures in the order of the paper (file stems of workbench.report.figures).
-PAPER_FIGURES = (
-    "fig05_wind",
-    "fig06_responses",
-    "fig07_dmd_dlc1",
-    "fig08_fft",
-    "fig09_singular_values",
-    "fig10_AB",
-    "fig11_rom",
-    "fig12_forecast_dlc1",
-    "fig13_kf",
-    "fig14_welch",
-    "fig15_dmd_dlc2",
-    "fig16_fixed_model",
-    "fig17_forecast_dlc2",
-    "fig18_ranks",
-    "fig19_errors",
-)
 
 #: Key of ``report.json`` that marks a folder as a report; its value is the format version.
 MARKER = "workbench_report"
@@ -205,7 +183,7 @@ def _build(inp: Inputs, out: Path, title, say, t0: float) -> None:
 def _write(inp: Inputs, tmp: Path, title, say, t0: float) -> None:
     """Write every file of the report into ``tmp``; the manifest last."""
     (tmp / "figures").mkdir()
-    doc, skipped = _document(inp, tmp, title, say)
+    doc, skipped = document(inp, tmp, title, say)
     (tmp / "index.md").write_text(doc.markdown(tmp))
     (tmp / "index.html").write_text(doc.html())
     files = {p.relative_to(tmp).as_posix() for p in tmp.rglob("*") if p.is_file()}
@@ -469,155 +447,6 @@ def _host_tag() -> str:
 def _owner() -> str:
     """The owner part of a hidden folder's name: host tag and process id."""
     return f"{_host_tag()}-{os.getpid()}"
-
-
-# --------------------------------------------------------------------------- the document
-
-
-def _document(inp: Inputs, out: Path, title, say) -> tuple[Document, list[dict]]:
-    from workbench.report.figures import make_figures
-
-    res = inp.results
-    src = "" if res is None else str(res.attrs.get("source", ""))
-    doc = Document(title or "W-DMD + ASTKF state estimation of a floating wind turbine: report")
-    t = time.perf_counter()
-    figs, fig_skips = make_figures(inp, out / "figures")
-    by_name = {f.name: f for f in figs}
-    say(f"{len(figs)} figures drawn in {time.perf_counter() - t:.1f} s")
-    skipped = [{"item": n, "reason": r} for n, r in fig_skips]
-
-    doc.p(_intro(inp, src))
-    # ------------------------------------------------------------ paper reproduction
-    doc.h(2, "1. The paper reproduced")
-    doc.p(
-        f"Reference: {paper()['citation']}. Every table prints the paper's published numbers "
-        "(embedded in workbench/reference/paper.json) beside ours."
-    )
-    doc.h(3, "Tables 1-4")
-    _add(doc, skipped, "Table 1", lambda: T.table1(inp))
-    _add(doc, skipped, "Table 2", lambda: T.table2(inp))
-    _add(doc, skipped, "Table 3", lambda: T.table3(inp))
-    _add(doc, skipped, "Table 4", lambda: T.table4(inp))
-    doc.h(3, "Claims C1-C11")
-    _add(doc, skipped, "claims", lambda: T.claims(inp))
-    doc.h(3, "Figures 5-19")
-    for name in PAPER_FIGURES:
-        if name in by_name:
-            doc.add(by_name[name])
-    # ------------------------------------------------------------ beyond the paper
-    doc.h(2, "2. Beyond the paper")
-    _add(doc, skipped, "spectral and fatigue metrics", lambda: spectral_table(inp))
-    doc.h(3, "Sensitivity to rank, window, alpha and the refresh threshold")
-    for name in ("rank", "window", "alpha", "threshold"):
-        if f"sens_{name}" in by_name:
-            doc.add(by_name[f"sens_{name}"])
-        _add(doc, skipped, f"sensitivity to the {name}", lambda n=name: T.sensitivity_table(inp, n))
-    doc.h(3, "Ablation: which part of the ASTKF does what")
-    _add(doc, skipped, "ablation", lambda: T.ablation(inp))
-    if "ablation" in by_name:
-        doc.add(by_name["ablation"])
-    _add(doc, skipped, "filter diagnosis", lambda: T.filter_diagnosis(inp))
-    doc.h(3, "Uncertainty: does each estimator know how wrong it is?")
-    _add(doc, skipped, "uncertainty", lambda: T.uncertainty(inp))
-    if "consistency" in by_name:
-        doc.add(by_name["consistency"])
-    doc.h(3, "Identification protocol: truth vs measurement vs estimate")
-    _add(doc, skipped, "protocol comparison", lambda: T.protocols(inp))
-    if "protocols" in by_name:
-        doc.add(by_name["protocols"])
-    doc.h(3, "Forecast skill and the simulator")
-    for name in ("forecast_skill", "natural_periods"):
-        if name in by_name:
-            doc.add(by_name[name])
-    _add(doc, skipped, "natural_periods", lambda: T.natural_periods(inp))  # the figure's item
-    # ------------------------------------------------------------ study
-    if inp.study is not None:
-        doc.h(2, "3. Optuna study of the filter settings")
-        _add(doc, skipped, "study tables", lambda: T.study_tables(inp))
-        for f in figs:
-            if f.name.startswith("study_"):
-                doc.add(f)
-    else:
-        skipped.append(
-            {
-                "item": "Optuna study",
-                "reason": "no study export given (run `python -m workbench.tune` and pass its "
-                "trials.nc)",
-            }
-        )
-    # ------------------------------------------------------------ provenance
-    doc.h(2, "Provenance")
-    _add(doc, skipped, "provenance", lambda: T.provenance(inp))
-    configs = T.configurations(inp)
-    if configs:
-        doc.p(
-            "The resolved configuration of every job behind the numbers (as stored in the "
-            "inputs: results.nc `run_config`, the analysis' `provenance_config_yaml`):"
-        )
-        for label, text in configs:
-            doc.details(label, text)
-    if skipped:
-        doc.h(2, "Not in this report")
-        doc.add(
-            Table(
-                "skipped",
-                "Items left out, and what to run for them",
-                ["item", "reason"],
-                [[s["item"], s["reason"]] for s in skipped],
-            )
-        )
-    return doc, skipped
-
-
-def _add(doc: Document, skipped: list, what: str, make: Callable) -> None:
-    """Add the table(s) ``make`` returns; None or an absent input: noted as left out."""
-    try:
-        got = make()
-    except MissingInput as exc:
-        skipped.append({"item": what, "reason": str(exc)})
-        return
-    if got is None:
-        if not any(s["item"] == what for s in skipped):  # a figure of the same name said why
-            skipped.append({"item": what, "reason": "the results do not vary or hold it"})
-        return
-    for t in got if isinstance(got, list) else [got]:
-        doc.add(t)
-
-
-def _protocol(res, b: dict) -> str:
-    from workbench.report.select import setting
-
-    return (setting(res, b, "protocol") if b else "") or str(res.attrs.get("protocol", "?"))
-
-
-def _intro(inp: Inputs, src: str) -> str:
-    res = inp.results
-    if res is None:
-        given = ", ".join(f"{k} ({p.name})" for k, p in inp.paths.items())
-        return (
-            f"Built from {given} only: no estimation results, so the tables and figures that "
-            'need them are listed under "Not in this report" with what to run. Nothing was '
-            "simulated or estimated for the report."
-        )
-    b = base(res)
-    n = int(np.atleast_1d(res["sample"].values).size)
-    approx = (
-        "The data come from the workbench's built-in simulator, a reduced-physics "
-        "approximation of OpenFAST for the IEA-15MW turbine on the VolturnUS-S platform "
-        "(workbench.data.simulate): differences from the paper's OpenFAST numbers are partly "
-        "the simulator's. "
-        if src == "builtin"
-        else f"The data come from {src or 'the configured source'}. "
-    )
-    return (
-        approx
-        + f"Estimation results: {n} samples, primary filter {primary(res)}, base setting "
-        + (describe_base(b) if b else "as stored")
-        + f", protocol {_protocol(res, b)}. Everything below is drawn from the "
-        "stored netCDF results named under Provenance; nothing was simulated or estimated "
-        f"for the report. Regenerate: `{PAPER_COMMAND}` then `python -m workbench.report "
-        "<sweep dir> --out reports/NAME`."
-    )
 
 
 __all__ = ["MARKER", "PAPER_FIGURES", "Figure", "Interrupted", "build_report"]
