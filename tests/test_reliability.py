@@ -279,7 +279,7 @@ def test_the_registry_and_data_commands_keep_the_promise(tmp_path, capsys):
     p = run_cli("workbench.runs", ["collect", sweep], tmp_path, fault=f"readonly:{sweep}")
     assert_one_sentence(p, match="permission denied")
     assert not (sweep / "results.nc").exists()
-    stop = "interrupt:workbench.data.sources._model:1"
+    stop = "interrupt:workbench.data.sources.simulator_model:1"
     p = run_cli("workbench.data", ["periods"], tmp_path, fault=stop)
     assert p.returncode == 130 and "Traceback" not in p.stderr and "interrupted" in p.stderr
 
