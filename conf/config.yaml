@@ -25,6 +25,12 @@ baseline:           # physics-model baselines beside the data-driven filters (wo
   random_walk_q: 0.16  # random-walk KF: sigma^2 per s
   lowpass_hz: 1.25  # 2nd-order Butterworth cut-off, Hz
 
+experiment:       # the rest of workbench.estimate.EstimationConfig, keyed by its field names
+  q0_noise_correction: true   # remove the sensor-noise part R + A R A^T from Q0 (noisy windows)
+  horizons_s: [1.0, 2.0, 3.0, 4.0, 5.0]   # forecast-skill horizons, s
+  forecast_stride_s: 1.0      # spacing of the forecast start points in the segment, s
+  diagnostics: true           # heave frequency check and forecast skill (false: RMSE only)
+
 job: estimate     # estimate (the filters over case.samples) | analysis (the paper's single-window
                   # analyses of DLC1/DLC2 for the report: workbench.analysis; +point=figures)
 analysis:         # the paper analysis job (job=analysis; +point=figures)

@@ -161,3 +161,28 @@ def test_every_command_describes_itself_in_its_help(module, text, tmp_path):
     p = run(["--help"], tmp_path, module=module)
     assert p.returncode == 0, p.stderr
     assert text in p.stdout and "powered by Hydra" not in p.stdout
+
+
+def test_the_experiment_block_sets_the_estimation_fields_by_their_names(tmp_path):
+    from hydra import compose, initialize_config_dir
+
+    from workbench.config import estimation_config_from_cfg
+
+    with initialize_config_dir(str(REPO / "conf"), version_base=None):
+        cfg = compose(
+            "config",
+            overrides=[
+                "experiment.horizons_s=[1,2]",
+                "experiment.diagnostics=false",
+                "experiment.q0_noise_correction=false",
+                "experiment.forecast_stride_s=0.5",
+            ],
+        )
+        bad = compose("config", overrides=["experiment.horizons_s=soon"])
+    est = estimation_config_from_cfg(cfg)
+    assert est.horizons_s == (1.0, 2.0) and est.forecast_stride_s == 0.5
+    assert est.diagnostics is False and est.q0_noise_correction is False
+    from workbench.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="list of seconds"):
+        estimation_config_from_cfg(bad)

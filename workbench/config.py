@@ -14,7 +14,7 @@ import warnings
 from collections.abc import Callable
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from workbench.errors import ConfigError
 from workbench.fsio import path_component, safe_name
@@ -269,7 +269,30 @@ def estimation_config_from_cfg(cfg: DictConfig, samples: list[str] | None = None
         keep_series=series_from_cfg(cfg, samples) if samples is not None else True,
         offline_train_s=num(cfg, "protocol.train_s", float, optional=True) or 600.0,
         **_baseline(cfg),
+        **_experiment(cfg),
     )
+
+
+def _experiment(cfg: DictConfig) -> dict:
+    """The ``experiment`` block: EstimationConfig fields under their own names (if given)."""
+    e = cfg.get("experiment")
+    if e is None:
+        return {}
+    out: dict = {}
+    for key, kind in (
+        ("q0_noise_correction", bool),
+        ("forecast_stride_s", float),
+        ("diagnostics", bool),
+    ):
+        if key in e:
+            out[key] = num(cfg, f"experiment.{key}", kind)
+    if "horizons_s" in e:
+        h = e.horizons_s
+        numbers = isinstance(h, ListConfig) and all(isinstance(v, int | float) for v in h)
+        if not (numbers and len(h)):
+            raise ConfigError(f"experiment.horizons_s must be a list of seconds, got {h!r}.")
+        out["horizons_s"] = tuple(float(v) for v in h)
+    return out
 
 
 def _baseline(cfg: DictConfig) -> dict:
