@@ -136,7 +136,7 @@ from pathlib import Path
 import xarray as xr
 from workbench import results as R
 src, root = Path(sys.argv[1]), Path(sys.argv[2])
-base = R._strip_swept(xr.load_dataset(src))
+base = R.strip_swept(xr.load_dataset(src))
 base.attrs = {k: v for k, v in base.attrs.items() if not k.startswith("provenance_")}
 for i, rank in enumerate((3, 4, 6, 8)):
     swept = {"model_rank": rank}
@@ -167,8 +167,9 @@ PHASES = (
     ("workbench.estimate.core", "rts_smooth"),
     ("workbench.estimate.core", "score"),
     ("workbench.estimate.core", "to_dataset"),
-    ("workbench.results", "combine"),
-    ("workbench.results", "write_netcdf_atomic"),
+    ("workbench.results.combine", "combine"),
+    ("workbench.results.store", "write_netcdf_atomic"),
+    ("workbench.results.combine", "write_netcdf_atomic"),
 )
 _CHILD = "--phase-child"
 _MARK = "== phases"
