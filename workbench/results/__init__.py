@@ -38,6 +38,7 @@ from workbench.results.execute import JobOutcome, execute
 from workbench.results.provenance import (
     KEY_SETTINGS,
     PACKAGES,
+    git_commit,
     git_state,
     key_settings,
     now_iso,
@@ -78,6 +79,7 @@ __all__ = [
     "execute",
     "experiments_dir",
     "from_store",
+    "git_commit",
     "git_state",
     "job_dirs",
     "job_records",

@@ -3,7 +3,9 @@
 The record (:func:`provenance`) goes into ``run.json`` and, flattened
 (:func:`provenance_attrs`), into the netCDF ``provenance_*`` attributes of the job's result:
 the resolved config (YAML), the overrides, the git commit and dirty flag, package versions,
-host, seeds, start/end time, status and wall time.
+host, seeds, start/end time, status and wall time. The commit is found by :func:`git_commit`
+(an environment variable, the git checkout the package runs from, the installed
+distribution's metadata, a CI variable, in that order).
 """
 
 from __future__ import annotations
@@ -54,6 +56,20 @@ KEY_SETTINGS = {
     "noise": ("sensors", "noise"),
     "data": ("data", "source"),
 }
+#: Environment variable naming the workbench's commit explicitly (it wins over every source).
+COMMIT_VARIABLE = "WORKBENCH_GIT_COMMIT"
+#: Commit variables of common CI services (GitHub, GitLab, Buildkite, CircleCI, Travis,
+#: Bitbucket): the commit a CI job builds, used when nothing names the workbench's own.
+CI_COMMIT_VARIABLES = (
+    "GITHUB_SHA",
+    "CI_COMMIT_SHA",
+    "BUILDKITE_COMMIT",
+    "CIRCLE_SHA1",
+    "TRAVIS_COMMIT",
+    "BITBUCKET_COMMIT",
+)
+#: Distribution name of the workbench (its installed metadata: PEP 610 ``direct_url.json``).
+DISTRIBUTION = "workbench"
 
 
 def now_iso() -> str:
@@ -76,20 +92,107 @@ def _git(folder: Path, *args: str) -> str:
     return p.stdout if p.returncode == 0 else ""
 
 
+def checkout_commit(folder: Path) -> str:
+    """HEAD of the git checkout whose root is ``folder`` ("" when it is not one's root).
+
+    A folder inside another repository (site-packages of a virtual environment kept in a
+    project's clone) is not the workbench's checkout: its commit would be the project's.
+    """
+    folder = Path(folder)
+    if not (folder / "workbench").is_dir():
+        return ""
+    lines = _git(folder, "rev-parse", "--show-toplevel", "HEAD").split()
+    if len(lines) != 2:
+        return ""
+    top, commit = lines
+    try:
+        same = Path(top).resolve() == folder.resolve()
+    except OSError:
+        same = False
+    return commit if same else ""
+
+
+def installed_commit(name: str = DISTRIBUTION) -> str:
+    """The commit an installed distribution was built from, by its PEP 610 ``direct_url.json``.
+
+    Parameters
+    ----------
+    name : str
+        Distribution name.
+
+    Returns
+    -------
+    str
+        ``vcs_info.commit_id`` of a git install (``pip install git+https://...``); "" for
+        anything else (a wheel, ``pip install .``, an editable install, no metadata).
+    """
+    try:
+        text = metadata.distribution(name).read_text("direct_url.json")
+    except (metadata.PackageNotFoundError, OSError):
+        return ""
+    try:
+        info = json.loads(text) if text else {}
+    except ValueError:
+        return ""
+    vcs = info.get("vcs_info") if isinstance(info, dict) else None
+    if not isinstance(vcs, dict) or vcs.get("vcs") != "git":
+        return ""
+    return str(vcs.get("commit_id") or "").strip()
+
+
+def git_commit(folder: Path | None = None) -> str:
+    """The git commit of the workbench code that runs, from the first source that knows it.
+
+    The sources, in order:
+
+    1. ``$WORKBENCH_GIT_COMMIT`` (:data:`COMMIT_VARIABLE`): set it where nothing else can
+       tell (a wheel or ``pip install .`` built from a clone, a container image);
+    2. ``git rev-parse HEAD`` in ``folder`` when it is the root of a git checkout (a clone
+       run in place or installed editable: :func:`checkout_commit`);
+    3. the installed distribution's PEP 610 ``direct_url.json``, ``vcs_info.commit_id``
+       (``pip install git+https://...@<ref>``: :func:`installed_commit`);
+    4. the commit variable of a CI service (:data:`CI_COMMIT_VARIABLES`, e.g. ``GITHUB_SHA``):
+       last, because in another project's CI it names that project's commit;
+    5. ``"unknown"``.
+
+    Parameters
+    ----------
+    folder : Path, optional
+        Folder holding the ``workbench`` package (default :func:`source_folder`).
+
+    Returns
+    -------
+    str
+    """
+    explicit = os.environ.get(COMMIT_VARIABLE, "").strip()
+    if explicit:
+        return explicit
+    commit = checkout_commit(source_folder() if folder is None else Path(folder))
+    commit = commit or installed_commit()
+    if commit:
+        return commit
+    for var in CI_COMMIT_VARIABLES:
+        if os.environ.get(var, "").strip():
+            return os.environ[var].strip()
+    return "unknown"
+
+
 @cache
 def git_state() -> dict[str, object]:
-    """Commit, dirty flag and a hash of the uncommitted changes of the package's repository.
+    """Commit, dirty flag and a hash of the uncommitted changes of the workbench's source.
 
     Returns
     -------
     dict
-        ``git_commit`` ("unknown" outside a git checkout), ``git_dirty`` (None there) and
-        ``git_diff_hash`` (hash of ``git diff HEAD`` of the tracked files; "" when clean).
+        ``git_commit`` (:func:`git_commit`; "unknown" when no source knows it), ``git_dirty``
+        and ``git_diff_hash`` (hash of ``git diff HEAD`` of the tracked files; "" when clean).
+        The last two come from the checkout the package runs from, when the commit recorded
+        is its HEAD; otherwise (an installed copy) they are None and "".
     """
     folder = source_folder()
-    commit = _git(folder, "rev-parse", "HEAD").strip()
-    if not commit or not (folder / "workbench").is_dir():
-        return {"git_commit": "unknown", "git_dirty": None, "git_diff_hash": ""}
+    commit = git_commit(folder)
+    if commit == "unknown" or commit != checkout_commit(folder):
+        return {"git_commit": commit, "git_dirty": None, "git_diff_hash": ""}
     diff = _git(folder, "diff", "HEAD", "--", "workbench", "conf", "pyproject.toml")
     return {
         "git_commit": commit,
