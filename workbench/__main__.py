@@ -129,11 +129,7 @@ def run(cfg: DictConfig) -> int:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
-    from workbench.cli import console
-    from workbench.data import shared_records
-    from workbench.estimate import estimate
     from workbench.results import execute, swept_from_overrides
-    from workbench.tables import results_table, samples_table
 
     t0 = time.perf_counter()
     hc = HydraConfig.get()
@@ -147,29 +143,8 @@ def run(cfg: DictConfig) -> int:
     if job not in ("estimate", "analysis"):
         raise ConfigError(f"job must be 'estimate' or 'analysis', got {job!r}.")
 
-    def compute():
-        if job == "analysis":
-            from workbench.analysis import AnalysisConfig, paper_analysis
-
-            log.info("the paper's single-window analyses of DLC1 and DLC2 (workbench.analysis)")
-            source = source_from_cfg(cfg.data)
-            an = paper_analysis(AnalysisConfig(rank=_num(cfg.model, "rank", int)), source=source)
-            return _with_rank_window(an, cfg, source)
-        samples = samples_from_cfg(cfg)
-        est_cfg = estimation_config_from_cfg(cfg, samples)
-        source = source_from_cfg(cfg.data)
-        with shared_records(samples, source):  # the four samples of a DLC read its record once
-            return estimate(
-                samples,
-                est_cfg,
-                source=source,
-                sensors=sensors_from_cfg(cfg.sensors),
-                progress=log.info,
-                physics_cache=_physics_cache(),
-            )
-
     outcome = execute(
-        compute,
+        lambda: _compute(cfg, job),
         science=science_of(cfg),
         config_yaml=OmegaConf.to_yaml(cfg, resolve=True),
         overrides=overrides,
@@ -181,11 +156,51 @@ def run(cfg: DictConfig) -> int:
     )
     wall = time.perf_counter() - t0
     if multirun:
-        line = _summary_line(outcome, swept, wall)
-        (log.info if outcome.status == "ok" else log.error)(line)
-        if outcome.status != "ok":
-            return 2 if outcome.prov.get("error_kind") == "user" else 1
-        return 0
+        return _log_job(outcome, swept, wall)
+    _print_job(outcome, job, job_dir / "result.nc" if save else None, wall)
+    return 0
+
+
+def _compute(cfg: DictConfig, job: str):
+    """The job's result: the paper's analysis (``job=analysis``) or the estimation."""
+    from workbench.data import shared_records
+    from workbench.estimate import estimate
+
+    if job == "analysis":
+        from workbench.analysis import AnalysisConfig, paper_analysis
+
+        log.info("the paper's single-window analyses of DLC1 and DLC2 (workbench.analysis)")
+        source = source_from_cfg(cfg.data)
+        an = paper_analysis(AnalysisConfig(rank=_num(cfg.model, "rank", int)), source=source)
+        return _with_rank_window(an, cfg, source)
+    samples = samples_from_cfg(cfg)
+    est_cfg = estimation_config_from_cfg(cfg, samples)
+    source = source_from_cfg(cfg.data)
+    with shared_records(samples, source):  # the four samples of a DLC read its record once
+        return estimate(
+            samples,
+            est_cfg,
+            source=source,
+            sensors=sensors_from_cfg(cfg.sensors),
+            progress=log.info,
+            physics_cache=_physics_cache(),
+        )
+
+
+def _log_job(outcome, swept: dict, wall: float) -> int:
+    """One log line for a job of a multirun; its exit code (2: bad input, 1: other failure)."""
+    line = _summary_line(outcome, swept, wall)
+    (log.info if outcome.status == "ok" else log.error)(line)
+    if outcome.status != "ok":
+        return 2 if outcome.prov.get("error_kind") == "user" else 1
+    return 0
+
+
+def _print_job(outcome, job: str, result: Path | None, wall: float) -> None:
+    """The report of a single run: the results table, notes, where the result went."""
+    from workbench.cli import console
+    from workbench.tables import results_table, samples_table
+
     ds = outcome.ds
     con = console()
     if job == "analysis":
@@ -211,10 +226,9 @@ def run(cfg: DictConfig) -> int:
             f"served from the job store (computed in {outcome.prov['served_from']}); "
             "resume=false recomputes."
         )
-    if save:
-        con.print(f"result: {job_dir / 'result.nc'}")
+    if result is not None:
+        con.print(f"result: {result}")
     con.print(f"done in {wall:.1f} s")
-    return 0
 
 
 @hydra.main(config_path=_conf_dir(), config_name="config", version_base="1.3")

@@ -152,8 +152,22 @@ def _coords(out: Outcome, cfg, ids: list[str]) -> dict:
 
 
 def _variables(out: Outcome, cfg) -> dict:
-    preps, sc = out.batch.preps, out.scores
+    """The data variables of the scores and checks (the series are added by :func:`_series`)."""
     dv = {
+        **_score_variables(out.scores, out.fskill, cfg),
+        **_scaling_variables(out.batch.preps),
+        **_frequency_variables(out),
+    }
+    dv.update(_spectral_variables(out.scores, out.truth.shape[1] * DT))
+    if out.coverage is not None:
+        dv.update(_coverage_variables(out.coverage))
+    dv.update(_diagnostic_variables(out))
+    return dv
+
+
+def _score_variables(sc: Scores, fskill: np.ndarray, cfg) -> dict:
+    """RMSE per state, in physical units and per group, error shares, ratio, forecast error."""
+    return {
         "rmse": (
             ("sample", "estimator", "variable"),
             sc.rmse,
@@ -185,7 +199,7 @@ def _variables(out: Outcome, cfg) -> dict:
         ),
         "forecast_error": (
             ("sample", "horizon"),
-            out.fskill,
+            fskill,
             {
                 "units": "percent",
                 "long_name": f"relative forecast error of "
@@ -193,6 +207,12 @@ def _variables(out: Outcome, cfg) -> dict:
                 "force",
             },
         ),
+    }
+
+
+def _scaling_variables(preps: list) -> dict:
+    """The per-sample scaler and input statistics."""
+    return {
         "scale_mean": (
             ("sample", "variable"),
             np.stack([p.mean for p in preps]),
@@ -213,6 +233,12 @@ def _variables(out: Outcome, cfg) -> dict:
             np.stack([p.input_std for p in preps]),
             {"units": "see input_units", "long_name": "std of the input over the segment"},
         ),
+    }
+
+
+def _frequency_variables(out: Outcome) -> dict:
+    """The stabilised eigenvalues and the heave frequency check."""
+    return {
         "stabilized_eigs": (
             ("sample",),
             out.moved,
@@ -238,22 +264,31 @@ def _variables(out: Outcome, cfg) -> dict:
             {"units": "rad/s", "long_name": "Welch peak of heave"},
         ),
     }
-    dv.update(_spectral_variables(sc, out.truth.shape[1] * DT))
-    if out.coverage is not None:
-        dv["coverage_2sigma"] = (
+
+
+def _coverage_variables(coverage: dict) -> dict:
+    """The +-2 sigma coverage per state and per group."""
+    return {
+        "coverage_2sigma": (
             ("sample", "estimator", "variable"),
-            out.coverage["variable"],
+            coverage["variable"],
             {
                 "units": "1",
                 "long_name": "fraction of the segment's true values inside the estimate's "
                 "+-2 sigma band (0.954 for a consistent filter; NaN: no uncertainty)",
             },
-        )
-        dv["coverage_2sigma_overall"] = (
+        ),
+        "coverage_2sigma_overall": (
             ("sample", "estimator", "group"),
-            out.coverage["overall"],
+            coverage["overall"],
             {"units": "1", "long_name": "+-2 sigma coverage over the channels of the group"},
-        )
+        ),
+    }
+
+
+def _diagnostic_variables(out: Outcome) -> dict:
+    """The filter statistics, NIS and NEES with their 95 % chi-square band."""
+    dv = {}
     for d in DIAGNOSTICS:
         dv[d] = (
             ("sample", "estimator"),
