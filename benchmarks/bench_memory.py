@@ -167,9 +167,9 @@ PHASES = (
     ("workbench.estimate.core", "rts_smooth"),
     ("workbench.estimate.core", "score"),
     ("workbench.estimate.core", "to_dataset"),
-    ("workbench.results.combine", "combine"),
+    ("workbench.results.combining", "combine"),
     ("workbench.results.store", "write_netcdf_atomic"),
-    ("workbench.results.combine", "write_netcdf_atomic"),
+    ("workbench.results.combining", "write_netcdf_atomic"),
 )
 _CHILD = "--phase-child"
 _MARK = "== phases"

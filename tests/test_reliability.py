@@ -150,7 +150,7 @@ def test_ctrl_c_exits_130_without_a_traceback(tmp_path):
     p = run_cli("workbench", TINY, tmp_path, fault="interrupt:workbench.estimate.estimate:1")
     assert p.returncode == 130, p.stderr[-3000:]
     assert "Traceback" not in p.stderr and "interrupted" in p.stderr
-    stop = "interrupt:workbench.results.combine.job_records:1"
+    stop = "interrupt:workbench.results.combining.job_records:1"
     p = run_cli("workbench.runs", ["list"], tmp_path, fault=stop)
     assert p.returncode == 130 and "Traceback" not in p.stderr
 

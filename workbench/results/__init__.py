@@ -9,8 +9,8 @@ anywhere.
 
 * :mod:`~workbench.results.provenance`: the run record, the git commit, package versions;
 * :mod:`~workbench.results.store`: the content-keyed job store (resume) and the job files;
-* :mod:`~workbench.results.execute`: running one job (:func:`execute`);
-* :mod:`~workbench.results.combine`: combining a multirun's job files along the swept
+* :mod:`~workbench.results.execution`: running one job (:func:`execute`);
+* :mod:`~workbench.results.combining`: combining a multirun's job files along the swept
   dimensions (:func:`combine`, :func:`collect`), reading job directories.
 
 Nothing here imports Hydra: the entry points hand in plain dicts and strings.
@@ -18,7 +18,7 @@ Nothing here imports Hydra: the entry points hand in plain dicts and strings.
 
 from __future__ import annotations
 
-from workbench.results.combine import (
+from workbench.results.combining import (
     ANALYSIS,
     COMBINED,
     NOT_SWEPT,
@@ -34,7 +34,7 @@ from workbench.results.combine import (
     swept_from_overrides,
     swept_key,
 )
-from workbench.results.execute import JobOutcome, execute
+from workbench.results.execution import JobOutcome, execute
 from workbench.results.provenance import (
     KEY_SETTINGS,
     PACKAGES,

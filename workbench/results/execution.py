@@ -16,7 +16,7 @@ from pathlib import Path
 import xarray as xr
 
 from workbench.errors import WorkbenchError
-from workbench.results.combine import add_swept_dims
+from workbench.results.combining import add_swept_dims
 from workbench.results.provenance import key_settings, now_iso, provenance, seeds_of, summarize
 from workbench.results.store import config_hash, from_store, save_job, store_path, strip_swept
 
