@@ -21,21 +21,25 @@ counted): symmetrisation; eigenvalue floor after every Q/R update (fed back); la
 
 :func:`run_filters` drives a bank over whole records with models from a
 :class:`~workbench.models.source.ModelSource` and refresh decisions from a
-:class:`~workbench.models.source.RefreshPolicy`, and keeps what is asked for.
+:class:`~workbench.models.source.RefreshPolicy`, and keeps what is asked for
+(:mod:`workbench.filters.recorder`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg.lapack import dposv
 
 from workbench.errors import ConfigError
 from workbench.filters.astkf import fading_factor, project_psd, sage_husa_weight
+from workbench.filters.recorder import FilterResult, Recorder, nees
 from workbench.filters.scales import scoring_step
 from workbench.filters.settings import FilterSettings
 from workbench.models.source import ModelSource, ModelStep, RefreshPolicy
+
+__all__ = ["FilterBank", "FilterResult", "StepOutput", "nees", "run_filters"]
 
 
 @dataclass
@@ -386,185 +390,6 @@ def _spd_solve(s_mat: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return out
 
 
-@dataclass
-class FilterResult:
-    """Outputs of :func:`run_filters` (first axis: run; second: step ``first + j``).
-
-    Attributes
-    ----------
-    first : int
-        Absolute step of index 0 of the per-step arrays (``start - 1`` by default).
-    x_post, x_prior : numpy.ndarray
-        (B, T', n) posteriors x^_k and priors x^-_k (NaN before ``start``), in the full state
-        when the source works in reduced coordinates (x = U^_k z).
-    lam, nis, n_obs : numpy.ndarray
-        (B, T') fading factor, normalised innovation squared g^T S^-1 g, observed rows.
-    p_diag : numpy.ndarray
-        (B, T', n) posterior variances diag(P_k) in the full state (diag(U P_z U^T) in
-        reduced coordinates): the filter's own uncertainty.
-    nees : numpy.ndarray
-        (B, T') normalised estimation error squared e^T P^-1 e over the first ``truth`` states
-        when a truth was given (a diagnostic: the filter never sees it), NaN otherwise and in
-        reduced coordinates (P there is singular in the full state).
-    refreshed : numpy.ndarray
-        (B, T') bool, a new model took over at this step.
-    q_scale, r_scale : numpy.ndarray
-        (B, T') noise scales s_q, s_r in force after the step (1 except for the adaptive
-        filter, :mod:`workbench.filters.scales`).
-    forecast_error, threshold : numpy.ndarray
-        (B, T') trailing forecast error and (B,) threshold of the threshold policy (NaN if
-        unused).
-    counters : dict of numpy.ndarray
-        Safeguard counts per run: ``psd_q``, ``psd_r`` (projections), ``lambda_capped``.
-    cov_runs : numpy.ndarray
-        Runs whose per-step covariances and transitions are kept (RTS smoothing):
-        ``P_post``, ``P_prior`` (C, T', n, n), ``A_used`` (C, T', n, n) and, in reduced
-        coordinates, ``z_post``, ``z_prior`` (C, T', r) and ``U_used`` (C, T', N, r).
-    model_runs, model_steps : numpy.ndarray
-        Runs and absolute steps at which the full-state models in force are kept:
-        ``A_models`` (M, K, N, N), ``B_models`` (M, K, N, m) (forecasts).
-    Q_final, R_final, P_final : numpy.ndarray
-        Final covariances.
-    """
-
-    first: int
-    x_post: np.ndarray
-    x_prior: np.ndarray
-    lam: np.ndarray
-    nis: np.ndarray
-    n_obs: np.ndarray
-    p_diag: np.ndarray
-    nees: np.ndarray
-    refreshed: np.ndarray
-    forecast_error: np.ndarray
-    threshold: np.ndarray
-    counters: dict
-    q_scale: np.ndarray | None = None
-    r_scale: np.ndarray | None = None
-    cov_runs: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
-    P_post: np.ndarray | None = None
-    P_prior: np.ndarray | None = None
-    A_used: np.ndarray | None = None
-    z_post: np.ndarray | None = None
-    z_prior: np.ndarray | None = None
-    U_used: np.ndarray | None = None
-    model_runs: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
-    model_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
-    A_models: np.ndarray | None = None
-    B_models: np.ndarray | None = None
-    Q_final: np.ndarray | None = None
-    R_final: np.ndarray | None = None
-    P_final: np.ndarray | None = None
-
-
-class _Recorder:
-    """Allocates and fills the per-step outputs of :func:`run_filters`."""
-
-    def __init__(
-        self, bsz, t_len, first, n_full, cov_runs, model_runs, model_steps, truth=None, rows=None
-    ) -> None:
-        tl = t_len - first
-        self.truth, self.rows = truth, rows  # (S, T, n_t) per record (or None), run -> record
-        self.first, self.cov_runs, self.model_runs = first, cov_runs, model_runs
-        self.model_steps = np.asarray(model_steps, int)
-        self.x_post = np.full((bsz, tl, n_full), np.nan)
-        self.x_prior = np.full((bsz, tl, n_full), np.nan)
-        self.lam = np.ones((bsz, tl))
-        self.nis = np.full((bsz, tl), np.nan)
-        self.n_obs = np.zeros((bsz, tl), int)
-        self.p_diag = np.full((bsz, tl, n_full), np.nan)
-        self.nees = np.full((bsz, tl), np.nan)
-        self.refreshed = np.zeros((bsz, tl), bool)
-        self.q_scale, self.r_scale = np.ones((bsz, tl)), np.ones((bsz, tl))
-        self.ferr = np.full((bsz, tl), np.nan)
-        self.cov: dict[str, np.ndarray] = {}
-        self.models: dict[str, np.ndarray] = {}
-
-    def posterior(self, k: int, x: np.ndarray, p: np.ndarray, u: np.ndarray | None) -> None:
-        """The posterior at step k and its variances (lifted when a basis U is given)."""
-        if k < self.first:
-            return
-        j = k - self.first
-        if u is None:
-            self.x_post[:, j] = x
-            self.p_diag[:, j] = np.einsum("bii->bi", p)
-        else:
-            self.x_post[:, j] = _lift(u, x)
-            self.p_diag[:, j] = np.einsum("bnr,brs,bns->bn", u, p, u)
-        if self.truth is not None and u is None:
-            self.nees[:, j] = nees(self.truth[self.rows, k], x, p)
-
-    def step(self, k: int, out: StepOutput, bank: FilterBank, model: ModelStep) -> None:
-        j = k - self.first
-        if j < 0:
-            return
-        self.posterior(k, bank.x, bank.P, model.U)
-        self.x_prior[:, j] = out.x_prior if model.U is None else _lift(model.U, out.x_prior)
-        self.lam[:, j], self.nis[:, j], self.n_obs[:, j] = out.lam, out.nis, out.n_obs
-        self.refreshed[:, j] = model.refreshed
-        self.q_scale[:, j], self.r_scale[:, j] = bank.q_scale, bank.r_scale
-        c = self.cov_runs
-        if c.size:
-            self._keep(j, P_post=bank.P[c], P_prior=out.P_prior[c], A_used=out.A_eff[c])
-            if model.U is not None:
-                self._keep(j, z_post=bank.x[c], z_prior=out.x_prior[c], U_used=model.U[c])
-        if self.model_runs.size and np.any(self.model_steps == k):
-            self._keep_model(int(np.nonzero(self.model_steps == k)[0][0]), model)
-
-    def _keep(self, j: int, **arrays: np.ndarray) -> None:
-        tl = self.x_post.shape[1]
-        for name, a in arrays.items():
-            if name not in self.cov:
-                self.cov[name] = np.zeros((a.shape[0], tl) + a.shape[1:])
-            self.cov[name][:, j] = a
-
-    def _keep_model(self, i: int, model: ModelStep) -> None:
-        m = self.model_runs
-        a, b = model.A[m], model.B[m]
-        if model.U is not None:  # the full-state model of the window, A = U^ A~ U^T
-            u = model.U[m]
-            a, b = u @ a @ u.transpose(0, 2, 1), u @ b
-        if not self.models:
-            k = self.model_steps.size
-            self.models["A"] = np.full((m.size, k) + a.shape[1:], np.nan)
-            self.models["B"] = np.full((m.size, k) + b.shape[1:], np.nan)
-        self.models["A"][:, i], self.models["B"][:, i] = a, b
-
-
-def nees(truth: np.ndarray, x: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Normalised estimation error squared e^T P^-1 e over the first n_t states.
-
-    Parameters
-    ----------
-    truth : numpy.ndarray
-        (B, n_t) true states.
-    x, p : numpy.ndarray
-        (B, n) posteriors and (B, n, n) their covariances (n >= n_t).
-
-    Returns
-    -------
-    numpy.ndarray
-        (B,); chi-square with n_t degrees of freedom for a consistent filter.
-    """
-    nt = truth.shape[1]
-    e = truth - x[:, :nt]
-    pt = p[:, :nt, :nt]
-    try:
-        return np.einsum("bi,bi->b", e, np.linalg.solve(pt, e[:, :, None])[..., 0])
-    except np.linalg.LinAlgError:  # a singular P (noise-free sensors): NaN for that run
-        out = np.full(e.shape[0], np.nan)
-        for i in range(e.shape[0]):
-            try:
-                out[i] = e[i] @ np.linalg.solve(pt[i], e[i])
-            except np.linalg.LinAlgError:
-                pass
-        return out
-
-
-def _lift(u: np.ndarray, z: np.ndarray) -> np.ndarray:
-    return (u @ z[:, :, None])[..., 0]
-
-
 def run_filters(
     y: np.ndarray,
     u: np.ndarray,
@@ -632,34 +457,36 @@ def run_filters(
     FilterResult
     """
     y, u = np.asarray(y, float), np.asarray(u, float)
-    bsz = np.asarray(x0).shape[0]
+    rows = _run_rows(y, np.asarray(x0).shape[0], rows, start)
+    bank = FilterBank(settings, h, x0, p0, q0, r0)
+    tracker = (refresh or RefreshPolicy()).tracker(rows.size, bank.n, start, dt, calibration_end)
+    first = start - 1 if first is None else int(first)
+    keep = {"cov": store_cov, "models": store_models, "steps": model_steps, "truth": truth}
+    rec = _filter_records(bank, tracker, models, y, u, rows, start, first, keep)
+    return rec.result(bank, tracker)
+
+
+def _run_rows(y: np.ndarray, bsz: int, rows: np.ndarray | None, start: int) -> np.ndarray:
+    """The record each of ``bsz`` runs filters, checked together with ``start``."""
     rows = np.arange(bsz) if rows is None else np.asarray(rows, int)
     t_len = y.shape[1]
     if rows.shape != (bsz,) or y.shape[0] <= rows.max():
         raise ConfigError(f"rows must give one of the {y.shape[0]} records for each of {bsz} runs.")
     if not (1 <= start < t_len):
         raise ConfigError(f"start must be within 1..{t_len - 1}, got {start}.")
-    bank = FilterBank(settings, h, x0, p0, q0, r0)
-    tracker = (refresh or RefreshPolicy()).tracker(bsz, bank.n, start, dt, calibration_end)
-    mask = lambda m: np.zeros(bsz, bool) if m is None else np.asarray(m, bool)  # noqa: E731
-    first = start - 1 if first is None else int(first)
+    return rows
+
+
+def _filter_records(
+    bank: FilterBank, tracker, models: ModelSource, y, u, rows, start: int, first: int, keep
+) -> Recorder:
+    """The loop of :func:`run_filters`: steps ``start`` .. T - 1 of every run, recorded."""
+    t_len = y.shape[1]
     rec = None
     for k in range(start, t_len):
         step = models.model(k, tracker.wants(k), bank.x)
         if rec is None:
-            n_full = bank.n if step.U is None else step.U.shape[1]
-            rec = _Recorder(
-                bsz,
-                t_len,
-                first,
-                n_full,
-                np.nonzero(mask(store_cov))[0],
-                np.nonzero(mask(store_models))[0],
-                np.zeros(0, int) if model_steps is None else model_steps,
-                None if truth is None else np.asarray(truth, float),
-                rows,
-            )
-            rec.posterior(start - 1, bank.x, bank.P, step.U if step.T is None else None)
+            rec = _recorder(bank, step, rows, t_len, start, first, keep)
         out = bank.step(step, u[rows, k - 1], y[rows, k], u[rows, k])
         rec.step(k, out, bank, step)
         if k + 1 < t_len:
@@ -668,38 +495,26 @@ def run_filters(
             tracker.observe(k, bank.x, step, out.h, u[rows, k], y[rows, k + 1])
             if k >= first:
                 rec.ferr[:, k - first] = tracker.forecast_error
-    return _result(rec, bank, tracker)
+    return rec
 
 
-def _result(rec: _Recorder, bank: FilterBank, tracker) -> FilterResult:
-    c = rec.cov
-    return FilterResult(
-        first=rec.first,
-        x_post=rec.x_post,
-        x_prior=rec.x_prior,
-        lam=rec.lam,
-        nis=rec.nis,
-        n_obs=rec.n_obs,
-        p_diag=rec.p_diag,
-        nees=rec.nees,
-        refreshed=rec.refreshed,
-        forecast_error=rec.ferr,
-        threshold=tracker.threshold,
-        counters=bank.counters,
-        q_scale=rec.q_scale,
-        r_scale=rec.r_scale,
-        cov_runs=rec.cov_runs,
-        P_post=c.get("P_post"),
-        P_prior=c.get("P_prior"),
-        A_used=c.get("A_used"),
-        z_post=c.get("z_post"),
-        z_prior=c.get("z_prior"),
-        U_used=c.get("U_used"),
-        model_runs=rec.model_runs,
-        model_steps=rec.model_steps,
-        A_models=rec.models.get("A"),
-        B_models=rec.models.get("B"),
-        Q_final=bank.Q,
-        R_final=bank.R,
-        P_final=bank.P,
+def _recorder(
+    bank: FilterBank, step: ModelStep, rows, t_len: int, start: int, first: int, keep: dict
+) -> Recorder:
+    """The recorder of a batch, sized by its first model, holding the posterior at start - 1."""
+    bsz = rows.size
+    mask = lambda m: np.zeros(bsz, bool) if m is None else np.asarray(m, bool)  # noqa: E731
+    n_full = bank.n if step.U is None else step.U.shape[1]
+    rec = Recorder(
+        bsz,
+        t_len,
+        first,
+        n_full,
+        np.nonzero(mask(keep["cov"]))[0],
+        np.nonzero(mask(keep["models"]))[0],
+        np.zeros(0, int) if keep["steps"] is None else keep["steps"],
+        None if keep["truth"] is None else np.asarray(keep["truth"], float),
+        rows,
     )
+    rec.posterior(start - 1, bank.x, bank.P, step.U if step.T is None else None)
+    return rec
