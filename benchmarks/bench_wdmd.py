@@ -94,7 +94,7 @@ _STAGES = (
     ("semi-normal solve: Cholesky", "cholesky", False),
     ("semi-normal solve: triangular inverse", "_lower_inverse", False),
     ("semi-normal solve: the rest", "_theta_csne", True),
-    ("Gram matrix, projections (matmul)", "_identify_windows", True),
+    ("Gram matrix, projections (matmul)", "identify_windows", True),
     ("chunks: gathering results", "run", True),
     ("identify: windows, inputs, assembly", "identify", True),
 )

@@ -12,7 +12,7 @@ from pydmd import DMDc
 
 from workbench.data import Scaler, input_matrix, load_sample, state_matrix
 from workbench.errors import ConfigError
-from workbench.models import windowed
+from workbench.models import window_solvers, windowed
 from workbench.models.source import ModelStep, RefreshPolicy
 from workbench.models.windowed import WindowConfig, WindowedDMDc
 
@@ -176,12 +176,12 @@ def test_bad_window_against_data(s5):
 
 @pytest.mark.parametrize("k", [3, 40])  # LAPACK's inverse for small batches, the row loop else
 def test_lower_inverse_matches_numpy(k):
-    assert (k < windowed._SMALL_BATCH) == (k == 3)
+    assert (k < window_solvers._SMALL_BATCH) == (k == 3)
     rng = np.random.default_rng(3)
     chol = np.tril(rng.standard_normal((k, 18, 18)))
     chol[:, np.arange(18), np.arange(18)] = rng.uniform(0.5, 3.0, (k, 18))
     ref = np.linalg.inv(chol)
-    got = windowed._lower_inverse(chol)
+    got = window_solvers._lower_inverse(chol)
     assert np.all(np.triu(got, 1) == 0)
     np.testing.assert_allclose(got, ref, rtol=1e-10, atol=1e-13 * np.abs(ref).max())
 
@@ -190,7 +190,7 @@ def _scaled_pivot_mask(g):
     # the conditioning test as defined: pivots of the Cholesky factor of D G D
     d = 1.0 / np.sqrt(np.einsum("kii->ki", g))
     piv = np.einsum("kii->ki", np.linalg.cholesky(g * d[:, :, None] * d[:, None, :]))
-    return piv.min(axis=1) * windowed._PIVOT_RATIO > piv.max(axis=1)
+    return piv.min(axis=1) * window_solvers._PIVOT_RATIO > piv.max(axis=1)
 
 
 def test_semi_normal_solve_matches_lstsq_from_well_to_ill_conditioned():
@@ -206,7 +206,7 @@ def test_semi_normal_solve_matches_lstsq_from_well_to_ill_conditioned():
     omega[::3, 2] *= 1e3
     xp = rng.standard_normal((k, n, q)) @ omega + 1e-3 * rng.standard_normal((k, n, length))
     g = omega @ omega.transpose(0, 2, 1)
-    theta, ok = windowed._theta_csne(omega, xp, 0.0, g, xp @ omega.transpose(0, 2, 1))
+    theta, ok = window_solvers._theta_csne(omega, xp, 0.0, g, xp @ omega.transpose(0, 2, 1))
     np.testing.assert_array_equal(ok, _scaled_pivot_mask(g))
     assert ok.sum() >= 50
     for i in np.nonzero(ok)[0]:
@@ -220,7 +220,7 @@ def test_semi_normal_solve_flags_rank_deficient_windows():
     omega[2, 3] = omega[2, 0]  # exactly collinear: not positive definite
     xp = rng.standard_normal((5, 3, 30))
     g = omega @ omega.transpose(0, 2, 1)
-    _, ok = windowed._theta_csne(omega, xp, 0.0, g, xp @ omega.transpose(0, 2, 1))
+    _, ok = window_solvers._theta_csne(omega, xp, 0.0, g, xp @ omega.transpose(0, 2, 1))
     assert list(ok) == [True, True, False, True, True]
 
 
@@ -233,13 +233,13 @@ def test_blas_threads_held_during_the_solve_and_restored(s5, monkeypatch, limit)
     x, u = s5["measurement"]
     found = _blas_threads()
     seen = []
-    solve = windowed._identify_windows
+    solve = windowed.identify_windows
 
     def spy(*args):
         seen.append(_blas_threads())
         return solve(*args)
 
-    monkeypatch.setattr(windowed, "_identify_windows", spy)
+    monkeypatch.setattr(windowed, "identify_windows", spy)
     monkeypatch.setattr(windowed, "BLAS_THREADS", limit)
     ends = np.arange(L - 1, L - 1 + 600)
     pooled = WindowedDMDc(x, u, WindowConfig(rank=6), DT, workers=2).identify(ends)

@@ -32,7 +32,10 @@ is zero, recorded in ``dropped``).
 
 When a filter takes a new model (``every``, ``every_n``, ``threshold``, ``never``) is decided by
 :class:`workbench.models.source.RefreshPolicy`; :mod:`workbench.models.windowed_source` serves
-the windows' models to the filters.
+the windows' models to the filters. The settings are :class:`WindowConfig`
+(:mod:`workbench.models.window_config`), the batched solvers
+:mod:`workbench.models.window_solvers`; this module groups the windows, runs the chunks and
+holds BLAS.
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ import os
 import threading
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 import threadpoolctl
@@ -51,139 +54,19 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from workbench.errors import ConfigError, DataError
 from workbench.models._checks import as_snapshots, check_dt, check_rank
-from workbench.models.dmdc import METHODS, DMDcModel, check_inputs
+from workbench.models.dmdc import DMDcModel, check_inputs
+from workbench.models.window_config import REFRESH, SOURCES, WindowConfig
+from workbench.models.window_solvers import identify_windows
 
-REFRESH = ("every", "every_n", "threshold", "never")
-SOURCES = ("measurement", "estimate", "truth")
-
-
-@dataclass(frozen=True)
-class WindowConfig:
-    """Settings of the windowed identification.
-
-    Parameters
-    ----------
-    length : int
-        Window length L in snapshots (L - 1 snapshot pairs); default 100 (2.5 s at 40 Hz).
-    step : int
-        Spacing of consecutive windows, snapshots (default 1).
-    rank : int
-        Model rank r (fixed; default 6, the paper's).
-    method : {"ls", "proctor"}
-        Estimator (:mod:`workbench.models.dmdc`).
-    ridge : float
-        Ridge parameter for ``"ls"``.
-    p : int, optional
-        Truncation of Omega for ``"proctor"`` (default n + m).
-    refresh : {"every", "every_n", "threshold", "never"}
-        When a new model replaces the one in force (``never``: the model identified on the
-        window before the filter starts is kept throughout — a fixed (A, B), the paper's
-        §4.1.3 DMDc).
-    every_n : int
-        Refresh interval for ``"every_n"``, steps.
-    source : {"measurement", "estimate", "truth"}
-        What the windows are built from (recorded with every result; ``truth`` is the paper's
-        optimistic protocol).
-    const_tol : float
-        Relative spread below which an input counts as constant in a window.
-    iv_lags : int
-        Lagged measurements used as instruments (``method="iv"``).
-    tlsq_rank : int, optional
-        Total-least-squares truncation (``method="tls"``; default n).
-    kinematic : bool
-        Impose the position-row kinematics (:mod:`workbench.models.robust`).
-    stabilize : float, optional
-        Pull eigenvalues of each A outside this radius back onto it.
-    delays : int
-        Delay embedding depth d (Hankel W-DMD, method.md §3): the model state is
-        [x_k; x_(k-1); ...; x_(k-d+1)] (16 d channels) and the filter estimates that embedded
-        state (its first 16 components are reported). 1: no embedding (the paper's).
-    control : bool
-        Identify with the inputs (DMD with control, default); False gives plain DMD,
-        x_(k+1) = A x_k: the inputs are withheld from the regression and B is zero.
-    input_lags : tuple of int
-        Delays (steps) of the inputs used as regressors: u_k, u_(k-d1), ... The wave
-        excitation of the hull is not a static function of the elevation at the origin (it
-        has frequency-dependent magnitude and phase), so a few delayed elevations let the
-        linear model represent it (an FIR input filter). Default (0,): the paper's u_k only.
-
-    Notes
-    -----
-    ``ls`` and ``proctor`` without ``kinematic``/``stabilize`` use the batched fast path of
-    :class:`WindowedDMDc`; the noise-robust methods (``bcls``, ``iv``, ``tls``) are identified
-    window by window with :func:`workbench.models.robust.fit_robust`, typically on long windows
-    refreshed every few seconds.
-    """
-
-    length: int = 100
-    step: int = 1
-    rank: int = 6
-    method: str = "ls"
-    ridge: float = 0.0
-    p: int | None = None
-    refresh: str = "every"
-    every_n: int = 40
-    source: str = "measurement"
-    const_tol: float = 1e-9
-    iv_lags: int = 2
-    tlsq_rank: int | None = None
-    kinematic: bool = False
-    stabilize: float | None = None
-    input_lags: tuple[int, ...] = (0,)
-    control: bool = True
-    delays: int = 1
-
-    @property
-    def fast(self) -> bool:
-        """Whether the batched fast path applies (ls/proctor, no kinematic/stabilisation)."""
-        return self.method in METHODS and not self.kinematic and self.stabilize is None
-
-    def __post_init__(self) -> None:
-        from workbench.models.robust import ROBUST_METHODS
-
-        if self.method not in METHODS + ROBUST_METHODS:
-            raise ConfigError(
-                f"unknown identification method {self.method!r}; expected one of "
-                f"{', '.join(METHODS + ROBUST_METHODS)}."
-            )
-        if self.stabilize is not None and not (0 < self.stabilize <= 1):
-            raise ConfigError(f"stabilize must be in (0, 1], got {self.stabilize!r}.")
-        if not self.input_lags or min(self.input_lags) < 0 or self.input_lags[0] != 0:
-            raise ConfigError(
-                f"input_lags must start with 0 and be non-negative, got {self.input_lags!r}."
-            )
-        if not isinstance(self.delays, int | np.integer) or self.delays < 1:
-            raise ConfigError(f"delays must be an integer >= 1, got {self.delays!r}.")
-        if self.iv_lags < 1:
-            raise ConfigError(f"iv_lags must be >= 1, got {self.iv_lags!r}.")
-        if self.refresh not in REFRESH:
-            raise ConfigError(
-                f"unknown refresh policy {self.refresh!r}; expected one of {', '.join(REFRESH)}."
-            )
-        if self.source not in SOURCES:
-            raise ConfigError(
-                f"unknown identification source {self.source!r}; expected one of "
-                f"{', '.join(SOURCES)}."
-            )
-        if (
-            not isinstance(self.rank, int | np.integer)
-            or isinstance(self.rank, bool)
-            or self.rank < 1
-        ):
-            raise ConfigError(f"the W-DMD rank must be an integer >= 1, got {self.rank!r}.")
-        if not isinstance(self.length, int | np.integer) or self.length <= self.rank:
-            raise ConfigError(
-                f"the window length ({self.length!r} snapshots) must be an integer "
-                f"larger than the rank ({self.rank})."
-            )
-        if self.step < 1 or self.every_n < 1:
-            raise ConfigError("step and every_n must be positive integers.")
-        if not (self.ridge >= 0):
-            raise ConfigError(f"ridge must be non-negative, got {self.ridge!r}.")
-
-    def to_dict(self) -> dict:
-        """Plain-dict form (provenance)."""
-        return asdict(self)
+__all__ = [
+    "BLAS_THREADS",
+    "REFRESH",
+    "SOURCES",
+    "WindowConfig",
+    "WindowedDMDc",
+    "WindowedModels",
+    "identify_stack",
+]
 
 
 @dataclass(frozen=True)
@@ -245,145 +128,13 @@ class WindowedModels:
         )
 
 
-_PIVOT_RATIO = 1e5  # Cholesky pivot ratio above which a window takes the SVD path
-_REFINE_RATIO = 30.0  # pivot ratio above which the semi-normal solution is refined once
-_SMALL_BATCH = 24  # fewer windows than this: triangular inverses by LAPACK, not the row loop
-
-
-def _lower_inverse(chol: np.ndarray) -> np.ndarray:
-    """Inverse of a stack of lower-triangular matrices by vectorised forward substitution.
-
-    Row i of L^-1 is -(L[i, :i] L^-1[:i, :i]) / L[i, i] left of the diagonal and 1 / L[i, i]
-    on it (one batched row-times-matrix product per row). Below ``_SMALL_BATCH`` matrices, the
-    row loop's fixed cost (a few numpy calls per row) outweighs LAPACK's per-matrix inverse,
-    which is used instead.
-    """
-    k, q, _ = chol.shape
-    if k < _SMALL_BATCH:
-        return np.tril(np.linalg.inv(chol))
-    inv = np.zeros_like(chol)
-    rdiag = 1.0 / np.einsum("kii->ki", chol)
-    inv[:, 0, 0] = rdiag[:, 0]
-    for i in range(1, q):
-        row = chol[:, i : i + 1, :i] @ inv[:, :i, :i]  # (k, 1, i)
-        inv[:, i, :i] = row[:, 0] * -rdiag[:, i : i + 1]
-        inv[:, i, i] = rdiag[:, i]
-    return inv
-
-
-def _theta_svd(omega: np.ndarray, xp: np.ndarray, ridge: float) -> np.ndarray:
-    """Exact minimum-norm (or ridge) X' Omega^+ per window via the SVD: (K, n, q)."""
-    uo, so, vto = np.linalg.svd(omega, full_matrices=False)
-    if ridge > 0:
-        filt = so / (so**2 + ridge)
-    else:  # numpy.linalg.lstsq's cutoff: eps * max(M, N) * sigma_max
-        cut = np.finfo(float).eps * max(omega.shape[1:]) * so[:, :1]
-        filt = np.where(so > cut, 1.0 / np.where(so > cut, so, 1.0), 0.0)
-    return ((xp @ vto.transpose(0, 2, 1)) * filt[:, None, :]) @ uo.transpose(0, 2, 1)
-
-
-def _cholesky_ok(gs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Batched Cholesky factors of ``gs`` and a mask of the windows whose factor exists.
-
-    A window whose matrix is not numerically positive definite gets the identity (and
-    ``False``); the others are untouched by its failure.
-    """
-    try:
-        return np.linalg.cholesky(gs), np.ones(gs.shape[0], bool)
-    except np.linalg.LinAlgError:
-        pass
-    ok = np.zeros(gs.shape[0], bool)
-    chol = np.zeros_like(gs)
-    for i in range(gs.shape[0]):
-        try:
-            chol[i] = np.linalg.cholesky(gs[i])
-            ok[i] = True
-        except np.linalg.LinAlgError:
-            chol[i] = np.eye(gs.shape[1])
-    return chol, ok
-
-
-def _theta_csne(
-    omega: np.ndarray, xp: np.ndarray, ridge: float, g: np.ndarray, c: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """X' Omega^+ by corrected semi-normal equations; returns theta and a per-window ok mask.
-
-    ``g`` = Omega Omega^T and ``c`` = X' Omega^T are the blocks of the joint Gram matrix. With
-    G = L L^T, theta = C L^-T L^-1. The Cholesky factor of the diagonally scaled D G D is D L,
-    so its pivots (the conditioning test) are d_i L_ii without forming D G D; G^-1 itself is
-    formed only for the windows that take the correction step.
-    """
-    q = g.shape[1]
-    g = g + ridge * np.eye(q) if ridge > 0 else np.ascontiguousarray(g)
-    c = np.ascontiguousarray(c)  # both are blocks of the joint Gram matrix: faster when copied
-    d = 1.0 / np.sqrt(np.maximum(np.einsum("kii->ki", g), np.finfo(float).tiny))
-    chol, ok = _cholesky_ok(g)
-    piv = d * np.einsum("kii->ki", chol)
-    ok &= piv.min(axis=1) * _PIVOT_RATIO > piv.max(axis=1)
-    if not ok.all():
-        chol = np.where(ok[:, None, None], chol, np.eye(q))
-    linv = _lower_inverse(chol)
-    theta = (c @ linv.transpose(0, 2, 1)) @ linv
-    # One correction step (error ~ (cond^2 eps)^2 + cond eps) where the semi-normal solution
-    # alone could lose more than ~1e-10 (pivot ratio > _REFINE_RATIO, i.e. cond(Omega) of
-    # order 100 and above); well-conditioned windows are already exact to rounding.
-    need = ok & (piv.max(axis=1) > _REFINE_RATIO * piv.min(axis=1))
-    if ridge == 0 and need.any():
-        idx = np.nonzero(need)[0]
-        om_i, li = omega[idx], linv[idx]
-        ginv = li.transpose(0, 2, 1) @ li  # G^-1
-        theta[idx] += ((xp[idx] - theta[idx] @ om_i) @ om_i.transpose(0, 2, 1)) @ ginv
-    return theta, ok
-
-
 def _solve_batch(omx: np.ndarray, cfg: WindowConfig, n: int) -> dict:
     """Identify K windows at once from the stacked window matrices [X; U_kept; X'] (K, q+n, L-1).
 
     BLAS is held at :data:`BLAS_THREADS` threads meanwhile.
     """
     with _blas_limited():
-        return _identify_windows(omx, cfg, n)
-
-
-def _identify_windows(omx: np.ndarray, cfg: WindowConfig, n: int) -> dict:
-    """The body of :func:`_solve_batch`."""
-    r = cfg.rank
-    q = omx.shape[1] - n
-    omega, xp = omx[:, :q], omx[:, q:]
-    gram = omx @ omx.transpose(0, 2, 1)  # one product: Omega Omega^T, X' Omega^T, X' X'^T
-    lam, vec = np.linalg.eigh(gram[:, q:, q:])  # ascending
-    u_hat = np.ascontiguousarray(vec[:, :, : n - r - 1 : -1] if r < n else vec[:, :, ::-1])
-    sx = np.sqrt(np.maximum(lam[:, ::-1], 0.0))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gap = sx[:, r - 1] / sx[:, r] if r < n else np.full(omx.shape[0], np.inf)
-    if cfg.method == "proctor" and cfg.p is not None and int(cfg.p) < q:
-        p = int(cfg.p)
-        if p < r:
-            raise ConfigError(f"p = {p} must be at least the rank {r}.")
-        uo, so, vto = np.linalg.svd(omega, full_matrices=False)
-        core = (u_hat.transpose(0, 2, 1) @ xp @ vto[:, :p].transpose(0, 2, 1)) / so[:, None, :p]
-        a_t = core @ uo[:, :n, :p].transpose(0, 2, 1) @ u_hat
-        b_t = core @ uo[:, n:, :p].transpose(0, 2, 1)
-        cond = so[:, 0] / so[:, -1]
-    else:
-        theta, ok = _theta_csne(omega, xp, cfg.ridge, gram[:, :q, :q], gram[:, q:, :q])
-        if not ok.all():
-            theta[~ok] = _theta_svd(omega[~ok], xp[~ok], cfg.ridge)
-        cond = np.where(ok, np.nan, np.inf)  # exact values on demand: WindowedDMDc.condition()
-        t_red = u_hat.transpose(0, 2, 1) @ theta  # (K, r, q)
-        a_t = t_red[:, :, :n] @ u_hat
-        b_t = t_red[:, :, n:]
-    a = u_hat @ a_t @ u_hat.transpose(0, 2, 1)
-    b = u_hat @ b_t
-    return {
-        "A": a,
-        "B": b,
-        "A_tilde": a_t,
-        "B_tilde": b_t,
-        "U_hat": u_hat,
-        "cond": cond,
-        "gap": gap,
-    }
+        return identify_windows(omx, cfg, n)
 
 
 BLAS_THREADS: int | None = 1
