@@ -23,193 +23,58 @@ Cost: the closed-loop linearisation (~0.2 s of CPU) is cached per operating poin
 to ``wind_step``, current) in a :class:`PhysicsBaseline`, the sample's drag is added exactly
 (:func:`~workbench.data.simulate.linear.with_drag`), and the ~114-state Riccati equation is
 solved by doubling. Docs: docs/physics_baseline.md.
+
+This module is the baseline's public face (:class:`PhysicsBaseline`, :func:`physics_estimates`);
+its settings and result types are in :mod:`workbench.baselines.physics_settings`, what it takes
+from a record in :mod:`workbench.baselines.physics_record`, the steady-state KF of one run in
+:mod:`workbench.baselines.physics_kf`.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import xarray as xr
 
-from workbench.baselines.inputs import ExcitationFilter, RotorWindFilter, causal_inputs
-from workbench.data.schema import DT, STATES, state_matrix
+from workbench.baselines.inputs import RotorWindFilter, causal_inputs
+from workbench.baselines.physics_kf import PhysicsKalman
+from workbench.baselines.physics_record import (
+    N_SLOW,
+    SLOW_S,
+    check_sensors,
+    exogenous_inputs,
+    segment_steps,
+    trailing_mean,
+    velocity_std,
+    warmup_scale,
+)
+from workbench.baselines.physics_settings import PhysicsDesign, PhysicsModel, PhysicsSettings
+from workbench.data.schema import STATES, state_matrix
 from workbench.data.simulate.linear import (
     LinearModel,
     linearize,
     physics_inputs,
     with_drag,
 )
-from workbench.errors import ConfigError, DataError
-from workbench.filters.steady import run_steady_state, steady_state_gain
+from workbench.errors import ConfigError
 from workbench.models.source import FixedModel
+
+__all__ = [
+    "SLOW_S",
+    "PhysicsBaseline",
+    "PhysicsDesign",
+    "PhysicsModel",
+    "PhysicsSettings",
+    "physics_estimates",
+]
 
 if TYPE_CHECKING:
     from workbench.data.simulate import SimulatorParams
 
-#: Trailing window of the quasi-static operating wind, s.
-SLOW_S = 30.0
-_N_SLOW = int(round(SLOW_S / DT))
-_DEG = np.pi / 180
 _STATIC_SIZE = 4096  # static equilibria kept (the causal variant's nodes repeat across samples)
-
-
-@dataclass(frozen=True)
-class PhysicsSettings:
-    """Settings of the physics-model KF.
-
-    Parameters
-    ----------
-    input_uncertainty : float
-        Process noise: this fraction of each input's warm-up standard deviation, mapped
-        through B (Q = B diag((u sigma_w)^2) B^T).
-    warmup_s : float
-        Seconds the filter runs before the analysis segment (and the design window).
-    bias_std : float
-        Random-walk step std of the output biases (scaled units; 0: no bias states).
-    wind_step : float or None
-        Grid of the cached linearisations, m/s: the dynamics are linearised at the operating
-        wind rounded to it, and the causal variant's static map uses nodes on it (None:
-        linearise at each sample's own operating wind, no cache).
-    riccati : {"doubling", "qz"}
-        Riccati solver (:func:`~workbench.filters.steady.steady_state_gain`).
-    filter_s : float
-        Length of the causal input filters, s.
-    ridge : float
-        Relative white-noise floor of the causal filter designs.
-    spectral_noise : bool
-        Causal variant: add to the process noise of each input the white noise whose level
-        matches the peak of the wave filter's error spectrum, and the wind filter's expected
-        error variance (docs/physics_baseline.md).
-    """
-
-    input_uncertainty: float = 0.1
-    warmup_s: float = 300.0
-    bias_std: float = 0.005
-    wind_step: float | None = 0.1
-    riccati: str = "doubling"
-    filter_s: float = 30.0
-    ridge: float = 1e-3
-    spectral_noise: bool = True
-
-    def __post_init__(self) -> None:
-        for name in ("input_uncertainty", "bias_std", "ridge"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and v >= 0):
-                raise ConfigError(f"{name} must be a non-negative number, got {v!r}.")
-        for name in ("warmup_s", "filter_s", "wind_step"):
-            v = getattr(self, name)
-            if not (v is None and name == "wind_step") and not (
-                isinstance(v, int | float) and v > 0
-            ):
-                raise ConfigError(f"{name} must be a positive number, got {v!r}.")
-        if self.riccati not in ("doubling", "qz"):
-            raise ConfigError(f"riccati must be 'doubling' or 'qz', got {self.riccati!r}.")
-
-    @classmethod
-    def exact(cls, **changes: float | bool) -> PhysicsSettings:
-        """Linearised at each sample's own operating wind (no cache), QZ Riccati solver.
-
-        With ``causal=False`` these are the settings of the earlier baseline, reproduced bit
-        for bit.
-
-        Parameters
-        ----------
-        **changes : float or bool
-            Other fields (``input_uncertainty``, ``warmup_s``, ...).
-
-        Returns
-        -------
-        PhysicsSettings
-        """
-        return cls(wind_step=None, riccati="qz", **changes)
-
-
-@dataclass(frozen=True)
-class PhysicsDesign:
-    """What one physics-KF run was built from (diagnostics).
-
-    Attributes
-    ----------
-    causal : bool
-        The variant.
-    wind_op : float
-        Operating wind of the linear dynamics, m/s.
-    order : int
-        Order of the linear model (without the bias states).
-    start, first, stop : int
-        Steps: the filter starts at ``start``, the segment is ``first`` .. ``stop - 1``.
-    wave_filter, wind_filter : ExcitationFilter or RotorWindFilter or None
-        The causal input filters (None for the oracle).
-    """
-
-    causal: bool
-    wind_op: float
-    order: int
-    start: int
-    first: int
-    stop: int
-    wave_filter: ExcitationFilter | None = None
-    wind_filter: RotorWindFilter | None = None
-
-
-@dataclass(frozen=True)
-class PhysicsModel:
-    """The physics model of one record as a model source (:meth:`PhysicsBaseline.physics_model`).
-
-    xi_{k+1} = A xi_k + B w_k, y_k = C xi_k + D w_k + v_k in scaled deviations from the
-    quasi-static equilibrium, with the output-bias random walks appended to the state.
-
-    Attributes
-    ----------
-    source : FixedModel
-        A, B, H = C (measured rows) and D, for :func:`workbench.filters.run_filters`.
-    y : numpy.ndarray
-        (T, q) measurements the filter sees (scaled deviations from the equilibrium).
-    w : numpy.ndarray
-        (T, 14) exogenous inputs (wave excitation at k and k + 1, rotor wind at k and k + 1).
-    Q, R : numpy.ndarray
-        Process and measurement noise covariances of the baseline.
-    C_all, D_all : numpy.ndarray
-        (16, n), (16, 14) the 16 outputs of a state: x = C_all xi + D_all w + y_eq.
-    y_eq : numpy.ndarray
-        (T, 16) scaled equilibrium outputs.
-    start : int
-        Step at which the baseline's filter starts (xi = 0).
-    segment : numpy.ndarray
-        (T,) bool, the analysis segment.
-    """
-
-    source: FixedModel
-    y: np.ndarray
-    w: np.ndarray
-    Q: np.ndarray
-    R: np.ndarray
-    C_all: np.ndarray
-    D_all: np.ndarray
-    y_eq: np.ndarray
-    start: int
-    segment: np.ndarray
-
-    def outputs(self, xi: np.ndarray, steps: np.ndarray) -> np.ndarray:
-        """The 16 scaled state estimates of model states ``xi`` at ``steps``.
-
-        Parameters
-        ----------
-        xi : numpy.ndarray
-            (K, n) model states.
-        steps : numpy.ndarray
-            (K,) their steps.
-
-        Returns
-        -------
-        numpy.ndarray
-            (K, 16) scaled estimates.
-        """
-        return xi @ self.C_all.T + self.w[steps] @ self.D_all.T + self.y_eq[steps]
 
 
 class PhysicsBaseline:
@@ -467,14 +332,14 @@ class PhysicsBaseline:
 
     def _setup(self, record, std, measured, noise_std, current, tp, causal) -> dict:
         """What a run is built from: steps, inputs, operating point, linear model, KF design."""
-        mask, noise = _sensors(record, measured, noise_std)
-        seg, kstart, k0, k1 = _window(record, self.settings.warmup_s)
+        mask, noise = check_sensors(record, measured, noise_std)
+        seg, kstart, k0, k1 = segment_steps(record, self.settings.warmup_s)
         force, rotor, extra, filters = self._inputs(record, kstart, k0, causal)
-        u_slow = _trailing_mean(rotor, _N_SLOW)
+        u_slow = trailing_mean(rotor, N_SLOW)
         u_op = float(u_slow[k0 - 1]) if causal else float(u_slow[kstart:k1].mean())
         meas = state_matrix(record, "measurement")
-        scale = _warmup_scale(meas[kstart:k0], std, mask) if causal else std
-        lm = self.linear_model(u_op, current, _velocity_std(record, kstart, k0, tp))
+        scale = warmup_scale(meas[kstart:k0], std, mask) if causal else std
+        lm = self.linear_model(u_op, current, velocity_std(record, kstart, k0, tp))
         return {
             "seg": seg,
             "steps": (kstart, k0, k1),
@@ -483,8 +348,8 @@ class PhysicsBaseline:
             "scale": scale,
             "lm": lm,
             "y_eq": self._equilibrium(u_slow, kstart, k1, lm, current, causal),
-            "w": _input_matrix(force, rotor, u_slow),
-            "kf": _Kalman(lm, mask, noise, scale, self.settings, extra),
+            "w": exogenous_inputs(force, rotor, u_slow),
+            "kf": PhysicsKalman(lm, mask, noise, scale, self.settings, extra),
         }
 
     def _inputs(
@@ -502,7 +367,7 @@ class PhysicsBaseline:
             wind,
             slice(kstart, k0),
             rf,
-            start=max(0, kstart - _N_SLOW),
+            start=max(0, kstart - N_SLOW),
             length_s=self.settings.filter_s,
             ridge=self.settings.ridge,
         )
@@ -589,179 +454,3 @@ def physics_estimates(
         tp=tp,
         causal=causal,
     )
-
-
-def _sensors(
-    record: xr.Dataset, measured: tuple[str, ...], noise_std: Mapping[str, float] | None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Mask of the measured states and their noise std (state order)."""
-    unknown = [s for s in measured if s not in STATES]
-    if unknown:
-        raise ConfigError(f"unknown measured states {unknown}; expected names of {STATES}.")
-    mask = np.array([s in measured for s in STATES])
-    if not mask.any():
-        raise ConfigError("the physics KF needs at least one measured state.")
-    names = [s for s in STATES if s in measured]
-    missing = [s for s in names if f"{s}_meas" not in record]
-    if missing:
-        raise DataError(f"the record has no measurements of {missing}.")
-    if noise_std is None:
-        noise = [record[f"{s}_meas"].attrs["noise_std"] for s in names]
-    else:
-        noise = [noise_std[s] for s in names]
-    return mask, np.array(noise, dtype=float)
-
-
-def _window(record: xr.Dataset, warmup_s: float) -> tuple[np.ndarray, int, int, int]:
-    """Segment flag and the steps: filter start, first and one-past-last segment step."""
-    for name in ("in_segment", "Wave1Elev", "Wind1VelX"):
-        if name not in record:
-            raise DataError(f"the record has no {name!r} (load it with span='record').")
-    seg = record["in_segment"].values.astype(bool)
-    if not seg.any():
-        raise DataError("the record has no analysis segment (in_segment is all 0).")
-    k0 = int(np.argmax(seg))
-    k1 = int(np.nonzero(seg)[0][-1]) + 1
-    return seg, max(0, k0 - int(round(warmup_s / DT))), k0, k1
-
-
-def _trailing_mean(x: np.ndarray, n: int) -> np.ndarray:
-    """Mean of x over the last n steps (fewer at the start)."""
-    csum = np.concatenate([[0.0], np.cumsum(x)])
-    idx = np.arange(x.size)
-    lo = np.maximum(0, idx - n + 1)
-    return (csum[idx + 1] - csum[lo]) / (idx + 1 - lo)
-
-
-def _warmup_scale(meas: np.ndarray, std: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Internal output scale of the causal variant: measured channels' warm-up std."""
-    scale = std.copy()
-    with np.errstate(invalid="ignore"):
-        s = np.nanstd(meas[:, mask], axis=0)
-    ok = np.isfinite(s) & (s > 0)
-    scale[np.nonzero(mask)[0][ok]] = s[ok]
-    return scale
-
-
-def _velocity_std(record: xr.Dataset, kstart: int, k0: int, tp: float | None) -> np.ndarray:
-    """(6,) platform velocity std over the warm-up for the equivalent drag (m/s, rad/s).
-
-    Measured rates with the sensor noise removed; for an unmeasured rate, the measured
-    displacement's std times the peak wave frequency; 0 when neither is measured.
-    """
-    w_peak = 2 * np.pi / tp if tp else 0.0
-    vstd = []
-    for s in STATES[:6]:
-        for name, factor in ((f"{s}_dot", 1.0), (s, w_peak)):
-            if f"{name}_meas" in record:
-                v = record[f"{name}_meas"].values[kstart:k0]
-                nstd = record[f"{name}_meas"].attrs["noise_std"]
-                vstd.append(factor * np.sqrt(max(np.nanvar(v) - nstd**2, 0.0)))
-                break
-        else:
-            vstd.append(0.0)
-    return np.array(vstd) * np.r_[1, 1, 1, _DEG, _DEG, _DEG]
-
-
-def _input_matrix(force: np.ndarray, rotor: np.ndarray, u_slow: np.ndarray) -> np.ndarray:
-    """(T, 14) inputs [F(k), F(k+1), U(k) - U_slow(k), U(k+1) - U_slow(k)] (last row held)."""
-    w = np.zeros((rotor.size, 14))
-    w[:, :6] = force
-    w[:-1, 6:12] = force[1:]
-    w[-1, 6:12] = force[-1]
-    w[:, 12] = rotor - u_slow
-    w[:-1, 13] = rotor[1:] - u_slow[:-1]
-    w[-1, 13] = rotor[-1] - u_slow[-1]
-    return w
-
-
-class _Kalman:
-    """The steady-state KF of one run: the model with output-bias random walks, Q, R, gain.
-
-    Scaled outputs y_s = (y - mean) / scale: C_s = C / scale, R = diag((sigma_v / scale)^2),
-    Q = B diag((u sigma_w)^2 + q_extra) B^T + 1e-12 I; the biases are random walks of step
-    ``bias_std`` on the measured outputs (unmeasured ones would be unobservable).
-    """
-
-    def __init__(self, lm, mask, noise, scale, settings: PhysicsSettings, extra_var) -> None:
-        self.lm, self.mask, self.scale, self.settings = lm, mask, scale, settings
-        self.extra_var = extra_var
-        self.c_all = lm.C / scale[:, None]
-        self.d_all = lm.D / scale[:, None]
-        self.off_all = np.zeros(len(STATES))
-        self.r = np.diag((noise / scale[mask]) ** 2)
-
-    def _model(self, q: np.ndarray) -> tuple:
-        """(A, B, C, C_all, Q) with the bias states appended (when ``bias_std`` > 0)."""
-        lm, mask = self.lm, self.mask
-        a_m, b_m, c, c_all = lm.A, lm.B, self.c_all[mask], self.c_all
-        if self.settings.bias_std > 0:  # biases absorb slow offsets of linearisation and record
-            nb, na = int(mask.sum()), lm.A.shape[0]
-            a_m = np.block([[lm.A, np.zeros((na, nb))], [np.zeros((nb, na)), np.eye(nb)]])
-            b_m = np.vstack([lm.B, np.zeros((nb, lm.B.shape[1]))])
-            c = np.hstack([c, np.eye(nb)])
-            c_all = np.hstack([c_all, np.eye(len(STATES))[:, mask]])
-            bias_q = self.settings.bias_std**2 * np.eye(nb)
-            q = np.block([[q, np.zeros((na, nb))], [np.zeros((nb, na)), bias_q]])
-        return a_m, b_m, c, c_all, q
-
-    def design(self, meas, w, y_eq, mean, steps) -> dict:
-        """The model with biases, Q, R and the scaled measurement deviations of one run.
-
-        Parameters
-        ----------
-        meas : numpy.ndarray
-            (T, 16) measurements, physical units.
-        w : numpy.ndarray
-            (T, 14) exogenous inputs.
-        y_eq : numpy.ndarray
-            (T, 16) equilibrium outputs, physical units.
-        mean : numpy.ndarray
-            (16,) scaler mean.
-        steps : tuple of int
-            (kstart, k0, k1): filter start, segment start, end.
-
-        Returns
-        -------
-        dict
-            ``A``, ``B``, ``C`` (measured rows), ``C_all``, ``D`` (measured rows), ``D_all``,
-            ``Q``, ``R`` and ``y`` (T, q) scaled deviations from the equilibrium.
-        """
-        lm, mask, std = self.lm, self.mask, self.scale
-        kstart, k0, _ = steps
-        wstd = w[kstart:k0].std(axis=0)
-        q = lm.B @ np.diag((self.settings.input_uncertainty * wstd) ** 2 + self.extra_var) @ lm.B.T
-        q += 1e-12 * np.eye(lm.order)
-        a_m, b_m, c, c_all, q = self._model(q)
-        y = ((meas - mean) / std)[:, mask] - ((y_eq - mean) / std)[:, mask]
-        return {
-            "A": a_m,
-            "B": b_m,
-            "C": c,
-            "C_all": c_all,
-            "D": self.d_all[mask],
-            "D_all": self.d_all,
-            "Q": q,
-            "R": self.r,
-            "y": y,
-        }
-
-    def filter(
-        self,
-        meas: np.ndarray,
-        w: np.ndarray,
-        y_eq: np.ndarray,
-        mean: np.ndarray,
-        steps: tuple[int, int, int],
-    ) -> np.ndarray:
-        """(T, 16) scaled estimates (NaN outside the filtered steps)."""
-        kstart, _, k1 = steps
-        m = self.design(meas, w, y_eq, mean, steps)
-        gain = steady_state_gain(m["A"], m["C"], m["Q"], m["R"], method=self.settings.riccati)
-        outputs = (m["C_all"], m["D_all"], self.off_all)
-        offset = self.off_all[self.mask]
-        est = run_steady_state(
-            m["A"], m["B"], m["C"], m["D"], offset, gain, m["y"], w, kstart, k1, outputs=outputs
-        )
-        est += (y_eq - mean) / self.scale
-        return est
