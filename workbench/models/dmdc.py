@@ -191,75 +191,27 @@ def fit_dmdc(
     DataError
         Non-finite data, shape mismatch, too few snapshots for the regression.
     """
-    if method not in METHODS:
-        raise ConfigError(f"unknown DMDc method {method!r}; expected one of {', '.join(METHODS)}.")
-    x = as_snapshots(snapshots, min_cols=3)
-    dt = check_dt(dt)
-    u = check_inputs(x, inputs)
-    n, m = x.shape[0], u.shape[0]
-    if not (ridge >= 0 and np.isfinite(ridge)):
-        raise ConfigError(f"ridge must be a non-negative number, got {ridge!r}.")
-    xk, xp = x[:, :-1], x[:, 1:]
+    x, u, dt = _checked(snapshots, inputs, dt, method, ridge)
+    n = x.shape[0]
+    xp = x[:, 1:]
     dropped = constant_inputs(u, const_tol)
     keep = ~dropped
-    omega = np.vstack([xk, u[keep]])
-    q = omega.shape[0]
-    if xk.shape[1] < q:
-        raise DataError(
-            f"{xk.shape[1]} snapshot pairs cannot identify {q} regressors "
-            f"({n} states + {int(keep.sum())} inputs); use a longer window."
-        )
+    omega = _regressors(x, u, keep)
     r_req = check_rank(rank, n)
     sig_xp = np.linalg.svd(xp, compute_uv=False)
-    if isinstance(r_req, float):
-        energy = np.cumsum(sig_xp**2) / np.sum(sig_xp**2)
-        r = int(min(np.searchsorted(energy, r_req) + 1, n))
-    else:
-        r = r_req
+    r = _model_rank(r_req, sig_xp, n)
     u_hat, _ = _basis(xp, r)
     u_o, s_o, vt_o = np.linalg.svd(omega, full_matrices=False)
     cond = float(s_o[0] / s_o[-1]) if s_o[-1] > 0 else float("inf")
-    b_full = np.zeros((n, m))
-    bt_full = np.zeros((r, m))
     if method == "ls":
-        if ridge > 0:
-            g = omega @ omega.T + ridge * np.eye(q)
-            theta = np.linalg.solve(g, omega @ xp.T).T
-        else:
-            theta = np.linalg.lstsq(omega.T, xp.T, rcond=None)[0].T
-        a_ls, b_ls = theta[:, :n], theta[:, n:]
-        a_t = u_hat.T @ a_ls @ u_hat
-        b_t = u_hat.T @ b_ls
-        p_used = int(np.sum(s_o > s_o[0] * max(omega.shape) * np.finfo(float).eps))
+        a_t, b_t, p_used = _fit_ls(omega, xp, u_hat, s_o, ridge)
     else:
-        if ridge:
-            raise ConfigError("ridge applies to method 'ls' only.")
-        p_used = q if p is None else int(p)
-        if not (r <= p_used <= q):
-            raise ConfigError(f"p = {p_used} must be between the rank {r} and n + m = {q}.")
-        if s_o[p_used - 1] <= 0:
-            raise DataError(
-                "the regressor matrix Omega is rank deficient at the requested p; "
-                "lower p or drop constant inputs."
-            )
-        # PyDMD's DMDc is the implementation (the fast windowed path re-implements the same
-        # formulas and is tested against it); we add the dropped inputs and the full-state lift.
-        from pydmd import DMDc
-
-        ref = DMDc(svd_rank=int(r), svd_rank_omega=int(p_used) if p_used < q else -1)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)  # PyDMD's condition-number warning
-            ref.fit(x, u[keep])
-        u_hat = np.real(np.asarray(ref.basis))
-        a_t = np.real(np.asarray(ref.operator.as_numpy_array))
-        b_t = u_hat.T @ np.real(np.asarray(ref.B))
-    bt_full[:, keep] = b_t
-    b_full[:, keep] = u_hat @ b_t
+        u_hat, a_t, b_t, p_used = _fit_proctor(x, u[keep], r, s_o, p, ridge)
     return DMDcModel(
         A=u_hat @ a_t @ u_hat.T,
-        B=b_full,
+        B=_input_columns(u_hat @ b_t, keep),
         A_tilde=a_t,
-        B_tilde=bt_full,
+        B_tilde=_input_columns(b_t, keep),
         U_hat=u_hat,
         rank=r,
         method=method,
@@ -271,6 +223,92 @@ def fit_dmdc(
         sigma_xp=sig_xp,
         dt=dt,
     )
+
+
+def _checked(snapshots, inputs, dt, method: str, ridge: float) -> tuple:
+    """The method and ridge checked, the snapshots (n, N), inputs (m, N - 1) and step."""
+    if method not in METHODS:
+        raise ConfigError(f"unknown DMDc method {method!r}; expected one of {', '.join(METHODS)}.")
+    x = as_snapshots(snapshots, min_cols=3)
+    dt = check_dt(dt)
+    u = check_inputs(x, inputs)
+    if not (ridge >= 0 and np.isfinite(ridge)):
+        raise ConfigError(f"ridge must be a non-negative number, got {ridge!r}.")
+    return x, u, dt
+
+
+def _input_columns(b_kept: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """B with zero columns for the dropped inputs."""
+    b = np.zeros((b_kept.shape[0], keep.size))
+    b[:, keep] = b_kept
+    return b
+
+
+def _regressors(x: np.ndarray, u: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """Omega = [X; U_kept], checked to have at least as many snapshot pairs as rows."""
+    xk = x[:, :-1]
+    omega = np.vstack([xk, u[keep]])
+    q = omega.shape[0]
+    if xk.shape[1] < q:
+        raise DataError(
+            f"{xk.shape[1]} snapshot pairs cannot identify {q} regressors "
+            f"({x.shape[0]} states + {int(keep.sum())} inputs); use a longer window."
+        )
+    return omega
+
+
+def _model_rank(r_req: int | float, sig_xp: np.ndarray, n: int) -> int:
+    """The rank r: as requested, or the fewest singular values of X' holding an energy share."""
+    if isinstance(r_req, float):
+        energy = np.cumsum(sig_xp**2) / np.sum(sig_xp**2)
+        return int(min(np.searchsorted(energy, r_req) + 1, n))
+    return r_req
+
+
+def _fit_ls(
+    omega: np.ndarray, xp: np.ndarray, u_hat: np.ndarray, s_o: np.ndarray, ridge: float
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Projected (ridge) least squares: A~ = U^T A_ls U^, B~ = U^T B_ls, and rank(Omega)."""
+    n, q = xp.shape[0], omega.shape[0]
+    if ridge > 0:
+        g = omega @ omega.T + ridge * np.eye(q)
+        theta = np.linalg.solve(g, omega @ xp.T).T
+    else:
+        theta = np.linalg.lstsq(omega.T, xp.T, rcond=None)[0].T
+    a_ls, b_ls = theta[:, :n], theta[:, n:]
+    a_t = u_hat.T @ a_ls @ u_hat
+    b_t = u_hat.T @ b_ls
+    p_used = int(np.sum(s_o > s_o[0] * max(omega.shape) * np.finfo(float).eps))
+    return a_t, b_t, p_used
+
+
+def _fit_proctor(
+    x: np.ndarray, u_kept: np.ndarray, r: int, s_o: np.ndarray, p: int | None, ridge: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Proctor's DMDc by PyDMD: the basis U^, A~, B~ and the truncation p of Omega."""
+    if ridge:
+        raise ConfigError("ridge applies to method 'ls' only.")
+    q = x.shape[0] + u_kept.shape[0]
+    p_used = q if p is None else int(p)
+    if not (r <= p_used <= q):
+        raise ConfigError(f"p = {p_used} must be between the rank {r} and n + m = {q}.")
+    if s_o[p_used - 1] <= 0:
+        raise DataError(
+            "the regressor matrix Omega is rank deficient at the requested p; "
+            "lower p or drop constant inputs."
+        )
+    # PyDMD's DMDc is the implementation (the fast windowed path re-implements the same
+    # formulas and is tested against it); we add the dropped inputs and the full-state lift.
+    from pydmd import DMDc
+
+    ref = DMDc(svd_rank=int(r), svd_rank_omega=int(p_used) if p_used < q else -1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # PyDMD's condition-number warning
+        ref.fit(x, u_kept)
+    u_hat = np.real(np.asarray(ref.basis))
+    a_t = np.real(np.asarray(ref.operator.as_numpy_array))
+    b_t = u_hat.T @ np.real(np.asarray(ref.B))
+    return u_hat, a_t, b_t, p_used
 
 
 def predict(model: DMDcModel, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray:

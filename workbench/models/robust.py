@@ -214,7 +214,23 @@ def fit_robust(
     n = x.shape[0]
     spread = u.max(axis=1) - u.min(axis=1)
     keep = spread > 1e-9 * np.maximum(1.0, np.abs(u).max(axis=1))
-    uk = u[keep]
+    theta = _regression(x, u[keep], method, r_diag, rank, iv_lags, tlsq_rank)
+    a, b_kept = theta[:, :n], theta[:, n:]
+    b = np.zeros((n, u.shape[0]))
+    b[:, keep] = b_kept
+    if kinematic:
+        if scale is None:
+            raise ConfigError("the kinematic structure needs the channel scales.")
+        _impose_kinematics(a, b, dt, np.asarray(scale, float))
+    moved = 0
+    if stabilize_rho is not None:
+        a, moved = stabilize(a, float(stabilize_rho))
+    return a, b, {"moved_eigs": moved, "dropped": ~keep}
+
+
+def _regression(x, uk, method: str, r_diag, rank, iv_lags: int, tlsq_rank) -> np.ndarray:
+    """[A B] of the kept inputs by the chosen estimator, projected to ``rank``."""
+    n = x.shape[0]
     xk, xp = x[:, :-1], x[:, 1:]
     if method == "ls":
         theta = np.linalg.lstsq(np.vstack([xk, uk]).T, xp.T, rcond=None)[0].T
@@ -232,22 +248,18 @@ def fit_robust(
         )
     if method != "tls":  # (tls projects inside, on its de-biased X')
         theta = _project(theta, xp, rank)
-    a, b_kept = theta[:, :n], theta[:, n:]
-    b = np.zeros((n, u.shape[0]))
-    b[:, keep] = b_kept
-    if kinematic:
-        if scale is None:
-            raise ConfigError("the kinematic structure needs the channel scales.")
-        pos, gain = kinematic_rows(n, dt, np.asarray(scale, float))
-        half = n // 2
-        a[pos] = 0.0
-        b[pos] = 0.0
-        for i, g in zip(pos, gain, strict=True):
-            a[i, i] = 1.0
-            a[i, half + i] += 0.5 * g
-            a[i] += 0.5 * g * a[half + i]  # trapezoid: + dt/2 * (A_v x_k) for the next rate
-            b[i] += 0.5 * g * b[half + i]
-    moved = 0
-    if stabilize_rho is not None:
-        a, moved = stabilize(a, float(stabilize_rho))
-    return a, b, {"moved_eigs": moved, "dropped": ~keep}
+    return theta
+
+
+def _impose_kinematics(a: np.ndarray, b: np.ndarray, dt: float, scale: np.ndarray) -> None:
+    """Position rows of A and B (in place) follow the trapezoid rule of their rates."""
+    n = a.shape[0]
+    pos, gain = kinematic_rows(n, dt, scale)
+    half = n // 2
+    a[pos] = 0.0
+    b[pos] = 0.0
+    for i, g in zip(pos, gain, strict=True):
+        a[i, i] = 1.0
+        a[i, half + i] += 0.5 * g
+        a[i] += 0.5 * g * a[half + i]  # trapezoid: + dt/2 * (A_v x_k) for the next rate
+        b[i] += 0.5 * g * b[half + i]
