@@ -377,6 +377,24 @@ class FOWTModel:
         """
         o = options or SimulationOptions()
         h = o.dt
+        n, wave, f_wave, wind, wind_rotor = self._environment(case, o)
+        phi, g0, g1 = self._etd_matrices(h)
+        ex = _wave_forcing(f_wave, g0, g1)
+        x, st, ctrl = self._initial_state(case, o, wind_rotor)
+        out_q, out_qd, out = self._integrate(case, o, x, st, ctrl, wind_rotor, ex, (phi, g0, g1))
+        return {
+            "time": np.arange(n) * h,
+            "q": out_q,
+            "qd": out_qd,
+            **out,
+            "wind": wind,
+            "wind_rotor": wind_rotor,
+            "wave": wave,
+        }
+
+    def _environment(self, case: LoadCase, o: SimulationOptions) -> tuple:
+        """Steps, wave elevation (n,), excitation (n, 6), hub and rotor wind, faded in."""
+        h = o.dt
         n, omega_grid, c = wave_components(
             case.wave if o.waves else "still",
             case.hs,
@@ -407,14 +425,12 @@ class FOWTModel:
             f_wave = f_wave * fade[:, None]
             wind = wind[0] + (wind - wind[0]) * fade
             wind_rotor = wind_rotor[0] + (wind_rotor - wind_rotor[0]) * fade
-        phi, g0, g1 = self._etd_matrices(h)
-        # exogenous wave forcing with an exact first-order hold
-        fw = np.zeros((n + 1, NQ + 1))
-        fw[:n, :6] = f_wave
-        fw[n, :6] = f_wave[-1]
-        ex = fw[:n] @ g0.T + (fw[1:] - fw[:n]) @ g1.T
-        g01 = g0 + g1
-        # initial state
+        return n, wave, f_wave, wind, wind_rotor
+
+    def _initial_state(
+        self, case: LoadCase, o: SimulationOptions, wind_rotor: np.ndarray
+    ) -> tuple[np.ndarray, dict, Controller | None]:
+        """The state at t = 0, the rotor operating point it starts from and the controller."""
         x = np.zeros(self.n)
         if o.initial == "equilibrium":
             st = self.steady_state(float(wind_rotor[0]), case.current, aero=o.aero)
@@ -432,7 +448,7 @@ class FOWTModel:
         ctrl = (
             Controller(
                 self.p,
-                h,
+                o.dt,
                 float(st["omega"]),
                 float(wind_rotor[0]),
                 float(st["pitch"]),
@@ -441,6 +457,13 @@ class FOWTModel:
             if o.aero
             else None
         )
+        return x, st, ctrl
+
+    def _integrate(self, case, o, x, st, ctrl, wind_rotor, ex, etd) -> tuple:
+        """The time loop: ETD2 steps of the state, the controller at every step (recorded)."""
+        h, n = o.dt, ex.shape[0]
+        phi, g0, g1 = etd
+        g01 = g0 + g1
         torque, pitch = float(st["torque"]), float(st["pitch"])
         out_q = np.empty((n, NQ))
         out_qd = np.empty((n, NQ))
@@ -485,12 +508,13 @@ class FOWTModel:
                 )
             if not math.isfinite(x[0]):
                 raise ConfigError(f"the simulation of {case.dlc} diverged at t = {k * h:.2f} s.")
-        return {
-            "time": np.arange(n) * h,
-            "q": out_q,
-            "qd": out_qd,
-            **out,
-            "wind": wind,
-            "wind_rotor": wind_rotor,
-            "wave": wave,
-        }
+        return out_q, out_qd, out
+
+
+def _wave_forcing(f_wave: np.ndarray, g0: np.ndarray, g1: np.ndarray) -> np.ndarray:
+    """(n, n_x) exogenous wave forcing of each step with an exact first-order hold."""
+    n = f_wave.shape[0]
+    fw = np.zeros((n + 1, NQ + 1))
+    fw[:n, :6] = f_wave
+    fw[n, :6] = f_wave[-1]
+    return fw[:n] @ g0.T + (fw[1:] - fw[:n]) @ g1.T
