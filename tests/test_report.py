@@ -221,3 +221,15 @@ def test_document_renders_markdown_and_html(tmp_path):
     html = doc.html()
     assert "<code>code</code>" in html and html.count("<tr>") == 3
     assert np.char.startswith(html, "<!DOCTYPE html>")
+
+
+def test_analysis_settings_read_json_and_the_older_literal_alike():
+    from workbench.errors import DataError
+    from workbench.report.select import analysis_settings
+
+    d = {"rank": 6, "rom_window": [1685.0, 1700.0], "forecast_rank": None}
+    as_json = xr.Dataset(attrs={"settings": json.dumps(d)})
+    as_literal = xr.Dataset(attrs={"settings": repr({**d, "rom_window": (1685.0, 1700.0)})})
+    assert analysis_settings(as_json) == analysis_settings(as_literal) == d
+    with pytest.raises(DataError, match="unreadable"):
+        analysis_settings(xr.Dataset(attrs={"settings": "rank=6"}))

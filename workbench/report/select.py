@@ -323,14 +323,34 @@ def sample_meta(results: xr.Dataset, sample: str) -> dict:
 
 
 def analysis_settings(ds: xr.Dataset) -> dict:
-    """The analysis settings (``AnalysisConfig`` as stored, JSON), {} if unreadable.
+    """The analysis settings (``AnalysisConfig`` as stored), {} if there are none.
 
-    Windows come back as lists ``[start, end]`` (JSON has no tuples).
+    Stored as JSON; analyses written by earlier versions stored a Python literal of the same
+    dict, which is read too (a plain literal, never evaluated as code), so an older
+    ``analysis.nc`` gives the same report. Windows come back as lists ``[start, end]``.
+
+    Raises
+    ------
+    DataError
+        If the attribute is neither (a damaged file: the figures would silently fall back to
+        default windows).
     """
+    import ast
     import json
 
+    from workbench.errors import DataError
+
+    text = str(ds.attrs.get("settings", "{}"))
     try:
-        out = json.loads(str(ds.attrs.get("settings", "{}")))
+        out = json.loads(text)
     except ValueError:
-        return {}
-    return out if isinstance(out, dict) else {}
+        try:
+            out = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            raise DataError(
+                "the analysis input's settings attribute is unreadable; rerun "
+                "`python -m workbench +point=figures`."
+            ) from None
+    if not isinstance(out, dict):
+        raise DataError("the analysis input's settings attribute is not a mapping.")
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in out.items()}
