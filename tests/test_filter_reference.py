@@ -465,6 +465,36 @@ def test_project_psd_floor_is_relative_and_absolute_for_a_trace_below_zero():
     np.testing.assert_allclose(out[2], eps * 1e-12 * np.eye(2), rtol=1e-12)
 
 
+def test_project_psd_sends_only_matrices_below_the_floor_to_the_eigendecomposition(monkeypatch):
+    # the Cholesky test must pass every matrix whose eigenvalues are all above the floor,
+    # including ones symmetric only to rounding (A P A^T) and ones just above the floor
+    seen = []
+    eigh = np.linalg.eigh
+    monkeypatch.setattr(np.linalg, "eigh", lambda a: seen.append(a.shape) or eigh(a))
+    rng = np.random.default_rng(9)
+    eps, n = 1e-3, 6
+    a = np.eye(n) + 0.2 * rng.standard_normal((n, n))
+    apa = a @ np.diag(np.arange(1.0, n + 1)) @ a.T
+    assert not np.array_equal(apa, apa.T)  # symmetric to rounding only
+    v = orthogonal(n, rng)
+    lam = np.array([5.0, 3.0, 2.0, 1.0, 0.5, 0.0])
+    lam[-1] = 1.01 * eps * lam.sum() / n / (1 - 1.01 * eps / n)  # 1 % above eps tr / n
+    near = (v * lam) @ v.T
+    assert np.linalg.eigvalsh(near)[0] > eps * np.trace(near) / n
+    pd = [np.eye(n), apa, near, np.diag(np.arange(1.0, n + 1))]
+    stack = np.stack(pd)
+    out, changed = project_psd(stack, eps)
+    assert seen == [] and not changed.any()
+    np.testing.assert_array_equal(out, 0.5 * (stack + stack.transpose(0, 2, 1)))  # bit for bit
+    out1, changed1 = project_psd(stack[:1], np.array([eps]))  # one run, eps per run
+    assert seen == [] and not changed1.any()
+    # one matrix below the floor among them: only it is decomposed, the rest stay bit for bit
+    low = (v * np.array([5.0, 3.0, 2.0, 1.0, 0.5, 1e-6])) @ v.T
+    out, changed = project_psd(np.stack([*pd[:2], low, *pd[2:]]), eps)
+    assert seen == [(1, n, n)] and changed.tolist() == [False, False, True, False, False]
+    np.testing.assert_array_equal(out[[0, 1, 3, 4]], 0.5 * (stack + stack.transpose(0, 2, 1)))
+
+
 # --------------------------------------------------------------------------- forecast monitor
 
 

@@ -7,7 +7,7 @@
   d_k = (1 - b)/(1 - b^(k+1)), b = 1 - alpha, k counted from 1 at the first update.
 * :func:`project_psd` — symmetrise and, where a matrix has an eigenvalue below the floor
   eps tr(M)/n, clip its eigenvalues to the floor (counted). A Cholesky test of M - floor I
-  decides cheaply which matrices need it.
+  decides cheaply which matrices need it (exactly those with an eigenvalue below the floor).
 
 The model-refresh statistic of §7 lives with the refresh policy
 (:class:`workbench.models.source.ForecastMonitor`).
@@ -98,20 +98,32 @@ def sage_husa_weight(alpha: np.ndarray | float, k: np.ndarray, form: str) -> np.
     return (1.0 - b) / (1.0 - b ** (np.asarray(k, float) + 1.0))
 
 
-def _is_pd(m: np.ndarray) -> np.ndarray:
-    """Positive definiteness of each matrix of a stack by LAPACK's Cholesky (no exceptions)."""
-    return np.array([dpotrf(mi, lower=1, clean=0, overwrite_a=0)[1] == 0 for mi in m])
+def _above_floor(m: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """Whether M - floor I is positive definite, per matrix of a stack of symmetric matrices.
+
+    LAPACK's Cholesky (``dpotrf``, no exceptions) on a shifted copy. ``shifted[i].T`` is
+    Fortran-ordered and, the stack being exactly symmetric, the same matrix, so LAPACK factors
+    it in place without the copy it would make of a C-ordered matrix.
+    """
+    bsz, n = m.shape[0], m.shape[1]
+    shifted = m.copy()
+    shifted.reshape(bsz, n * n)[:, :: n + 1] -= floor[:, None]  # the diagonal
+    fortran = shifted.transpose(0, 2, 1)
+    ok = np.empty(bsz, bool)
+    for i in range(bsz):
+        ok[i] = dpotrf(fortran[i], lower=1, clean=0, overwrite_a=1)[1] == 0
+    return ok
 
 
-def project_psd(m: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+def project_psd(m: np.ndarray, eps: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Symmetrise a stack of matrices and floor their eigenvalues at eps tr(M)/n.
 
     Parameters
     ----------
     m : numpy.ndarray
         (B, n, n) matrices.
-    eps : float
-        Relative eigenvalue floor.
+    eps : float or numpy.ndarray
+        Relative eigenvalue floor (one, or one per matrix).
 
     Returns
     -------
@@ -121,17 +133,25 @@ def project_psd(m: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
     Notes
     -----
     A matrix is left alone when M - floor I is positive definite (a Cholesky test); otherwise
-    its eigenvalues below the floor are raised to it, M = V max(L, floor) V^T.
+    its eigenvalues below the floor are raised to it, M = V max(L, floor) V^T. The test is
+    exact for the projection: a matrix goes to the eigendecomposition only when it has an
+    eigenvalue below the floor. The Sage–Husa estimates of Q and R (method.md §6) are often
+    indefinite (their increments K g g^T K^T + P - A P A^T and g g^T - H P^- H^T are), so many
+    steps of an adaptive filter take that path by design.
     """
-    m = 0.5 * (m + m.transpose(0, 2, 1))
+    m = m + m.transpose(0, 2, 1)
+    m *= 0.5
     n = m.shape[1]
     floor = np.maximum(eps * np.einsum("kii->k", m) / n, eps * 1e-12)
-    shifted = m.copy()
-    np.einsum("kii->ki", shifted)[...] -= floor[:, None]
-    bad = ~_is_pd(shifted)
+    bad = ~_above_floor(m, floor)
     if bad.any():
-        lb, vb = np.linalg.eigh(m[bad])
-        lb = np.maximum(lb, floor[bad][:, None])
+        every = bool(bad.all())
+        lb, vb = np.linalg.eigh(m if every else m[bad])
+        lb = np.maximum(lb, (floor if every else floor[bad])[:, None])
         mb = (vb * lb[:, None, :]) @ vb.transpose(0, 2, 1)
-        m[bad] = 0.5 * (mb + mb.transpose(0, 2, 1))  # exactly symmetric, as it is fed back
+        mb = 0.5 * (mb + mb.transpose(0, 2, 1))  # exactly symmetric, as it is fed back
+        if every:
+            m = mb
+        else:
+            m[bad] = mb
     return m, bad
