@@ -31,6 +31,19 @@ def run(args, exp, module="workbench", timeout=900):
     )
 
 
+def report(args, exp, capfd, monkeypatch):
+    """``python -m workbench.report ARGS`` in this process (the ``built`` fixture runs it as a
+    command): its exit code and output, as ``run`` gives them."""
+    from workbench.report.__main__ import main
+
+    monkeypatch.setenv("WORKBENCH_EXPERIMENTS_DIR", str(exp))
+    monkeypatch.chdir(exp.parent)
+    capfd.readouterr()
+    code = main([str(a) for a in args])
+    out, err = capfd.readouterr()
+    return subprocess.CompletedProcess(["workbench.report", *map(str, args)], code, out, err)
+
+
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     """A rank sweep (3, 6) over S1 and S6 (Table 4's) on 10 s segments, plus the analyses."""
@@ -137,11 +150,12 @@ def test_tables_have_the_expected_rows_and_columns(tiny):
     assert c10[4] == "n.a." and "2 of the 32 samples" in c10[3]  # not judged on two samples
 
 
-def test_missing_variable_gives_one_sentence_and_exit_2(tiny, tmp_path):
-    exp, _, results, analysis = tiny
+def test_missing_variable_gives_one_sentence_and_exit_2(tiny, tmp_path, capfd, monkeypatch):
+    exp, _, results, _ = tiny
     bad = tmp_path / "results.nc"
     xr.load_dataset(results).drop_vars("rmse").to_netcdf(bad)
-    p = run([str(bad), str(analysis), "--out", str(tmp_path / "r")], exp, module="workbench.report")
+    # the results alone: with the analysis beside them the 20 figures are drawn before Table 4
+    p = report([bad, "--out", tmp_path / "r"], exp, capfd, monkeypatch)
     assert p.returncode == 2
     assert "Traceback" not in p.stderr
     err = [ln for ln in p.stderr.splitlines() if ln.startswith("error:")]
@@ -162,9 +176,9 @@ def _junk(path):
         (lambda d: d, "holds no results.nc"),
     ],
 )
-def test_bad_inputs_exit_2_naming_what_to_run(tiny, tmp_path, make, msg):
+def test_bad_inputs_exit_2_naming_what_to_run(tiny, tmp_path, make, msg, capfd, monkeypatch):
     exp = tiny[0]
-    p = run([str(make(tmp_path)), "--out", str(tmp_path / "r")], exp, module="workbench.report")
+    p = report([make(tmp_path), "--out", tmp_path / "r"], exp, capfd, monkeypatch)
     assert p.returncode == 2 and msg in p.stderr and "Traceback" not in p.stderr
 
 
@@ -180,7 +194,9 @@ def _not_in_report(out) -> dict:
 
 
 @pytest.mark.parametrize("which", ["rank sweep", "one job", "analysis"])
-def test_the_report_builds_what_its_inputs_allow_and_lists_the_rest(tiny, tmp_path, which):
+def test_the_report_builds_what_its_inputs_allow_and_lists_the_rest(
+    tiny, tmp_path, which, capfd, monkeypatch
+):
     exp, sweep, results, analysis = tiny
     given = {
         "rank sweep": results,
@@ -188,7 +204,7 @@ def test_the_report_builds_what_its_inputs_allow_and_lists_the_rest(tiny, tmp_pa
         "analysis": analysis,
     }[which]
     out = tmp_path / "r"
-    p = run([str(given), "--out", str(out)], exp, module="workbench.report")
+    p = report([given, "--out", out], exp, capfd, monkeypatch)
     assert p.returncode == 0, p.stderr
     skipped = _not_in_report(out)
     md = (out / "index.md").read_text()
