@@ -11,6 +11,7 @@ import optuna
 import pytest
 import xarray as xr
 from hydra import compose, initialize_config_dir
+from inprocess import run_main
 
 from workbench.config import conf_dir
 from workbench.errors import ConfigError
@@ -198,8 +199,16 @@ def test_two_objectives_export_the_pareto_front(tmp_path):
         (["study=nosuch"], "unknown study option 'nosuch'"),
     ],
 )
-def test_malformed_study_exits_2_with_one_sentence(tmp_path, args, msg):
-    p = tune(["study.name=bad", *args], tmp_path / "exp")
+def test_malformed_study_exits_2_with_one_sentence(tmp_path, args, msg, monkeypatch, capfd):
+    # main() in this process (tests/inprocess.py); the refused resumption below and
+    # tests/test_reliability_tune.py run the command
+    from workbench.tune.__main__ import main
+
+    argv = ["study.name=bad", *args]
+    exp = str(tmp_path / "exp")
+    p = run_main(
+        main, "workbench.tune", argv, tmp_path, monkeypatch, capfd, WORKBENCH_EXPERIMENTS_DIR=exp
+    )
     assert p.returncode == 2, (p.stdout, p.stderr)
     lines = [ln for ln in p.stderr.strip().splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and msg in lines[0], p.stderr

@@ -16,6 +16,7 @@ import xarray as xr
 from hydra import compose, initialize_config_dir
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
+from inprocess import run_main
 
 from workbench.__main__ import _conf_dir, estimation_config_from_cfg, samples_from_cfg
 from workbench.results import combine, job_dirs
@@ -312,8 +313,14 @@ def test_two_sweeps_started_in_the_same_second_do_not_collide(tmp_path):
         (["case.segment_s=2"], "segment_s must be longer than the longest forecast horizon"),
     ],
 )
-def test_bad_override_exits_2_with_one_sentence(tmp_path, args, msg):
-    p = wb(args, tmp_path / "exp")
+def test_bad_override_exits_2_with_one_sentence(tmp_path, args, msg, monkeypatch, capfd):
+    # main() in this process (tests/inprocess.py); tests/test_cli.py runs the same as a command
+    from workbench.__main__ import main
+
+    exp = str(tmp_path / "exp")
+    p = run_main(
+        main, "workbench", args, tmp_path, monkeypatch, capfd, WORKBENCH_EXPERIMENTS_DIR=exp
+    )
     assert p.returncode == 2, (p.stdout, p.stderr)
     lines = [ln for ln in p.stderr.strip().splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and msg in lines[0], p.stderr
