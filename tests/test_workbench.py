@@ -190,20 +190,28 @@ def test_tiny_sweep_end_to_end(tiny_sweep):
     assert not list(sweep_dir.rglob("*.pkl")) and not list(sweep_dir.rglob("*.pickle"))
 
 
-def test_registry_cli(tiny_sweep):
+def test_registry_cli(tiny_sweep, monkeypatch, capfd):
+    # main() in this process (tests/inprocess.py); tests/test_reliability.py runs the command
+    from workbench.runs import main
+
     exp, sweep_dir, _ = tiny_sweep
-    p = wb(["list"], exp, module="workbench.runs")
+
+    def runs(args):
+        env = {"WORKBENCH_EXPERIMENTS_DIR": str(exp)}
+        return run_main(main, "workbench.runs", args, exp.parent, monkeypatch, capfd, **env)
+
+    p = runs(["list"])
     assert p.returncode == 0, p.stderr
     launch = sweep_dir.name.rsplit("_", 1)[1]
     assert f"{launch}/0" in p.stdout and f"{launch}/1" in p.stdout and "rank=6" in p.stdout
-    p = wb(["show", f"{launch}/1"], exp, module="workbench.runs")
+    p = runs(["show", f"{launch}/1"])
     assert p.returncode == 0 and "Overall (8)" in p.stdout and "git_commit" in p.stdout
-    p = wb(["compare", f"{launch}/0", f"{launch}/1"], exp, module="workbench.runs")
+    p = runs(["compare", f"{launch}/0", f"{launch}/1"])
     assert p.returncode == 0 and "astkf" in p.stdout and "rank" in p.stdout
     (sweep_dir / "results.nc").unlink()
-    p = wb(["collect", str(sweep_dir)], exp, module="workbench.runs")
+    p = runs(["collect", str(sweep_dir)])
     assert p.returncode == 0 and (sweep_dir / "results.nc").exists()
-    p = wb(["show", "nonexistent"], exp, module="workbench.runs")
+    p = runs(["show", "nonexistent"])
     assert p.returncode == 2 and p.stderr.startswith("error: no run matches")
 
 
