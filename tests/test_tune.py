@@ -142,10 +142,16 @@ def test_sqlite_storage_is_a_file_and_loads(study):
     assert len(s.trials) == 8 and all("overrides" in t.user_attrs for t in s.trials)
 
 
-def test_a_study_resumed_on_other_data_or_seed_is_refused(study):
+def test_a_study_resumed_on_other_data_or_seed_is_refused(study, monkeypatch, capfd):
+    # main() in this process (tests/inprocess.py); tests/test_reliability_tune.py runs the
+    # command on refused studies
+    from workbench.tune.__main__ import main
+
     exp = study[0]
     for change, what in (("sensors.noise=0.3", "base"), ("study.seed=1", "seed")):
-        p = tune(["study.name=s", "study.n_trials=9", *TINY, change], exp)
+        argv = ["study.name=s", "study.n_trials=9", *TINY, change]
+        env = {"WORKBENCH_EXPERIMENTS_DIR": str(exp)}
+        p = run_main(main, "workbench.tune", argv, exp.parent, monkeypatch, capfd, **env)
         assert p.returncode == 2, p.stderr[-2000:]
         assert f"exists with different settings ({what})" in p.stderr
     s = optuna.load_study(study_name="s", storage=f"sqlite:///{exp / 'studies/s/study.db'}")
@@ -257,16 +263,14 @@ def test_conditional_parameters_follow_their_condition():
         parse_space({"r": {"key": "model.rank", "type": "categorical", "choices": []}}, cfg)
 
 
-def test_a_report_builds_from_a_study_alone(study):
+def test_a_report_builds_from_a_study_alone(study, monkeypatch, capfd):
+    # main() in this process (tests/inprocess.py); tests/test_report.py runs the command
+    from workbench.report.__main__ import main
+
     exp = study[0]
     out = exp.parent / "study_report"
-    p = subprocess.run(
-        [sys.executable, "-m", "workbench.report", str(exp / "studies" / "s"), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        cwd=exp.parent,
-        timeout=600,
-    )
+    argv = [exp / "studies" / "s", "--out", out]
+    p = run_main(main, "workbench.report", argv, exp.parent, monkeypatch, capfd)
     assert p.returncode == 0, p.stderr
     import json
 
