@@ -11,6 +11,7 @@ import optuna
 import pytest
 import xarray as xr
 from hydra import compose, initialize_config_dir
+from inprocess import run_main
 
 from workbench.config import conf_dir
 from workbench.errors import ConfigError
@@ -141,10 +142,16 @@ def test_sqlite_storage_is_a_file_and_loads(study):
     assert len(s.trials) == 8 and all("overrides" in t.user_attrs for t in s.trials)
 
 
-def test_a_study_resumed_on_other_data_or_seed_is_refused(study):
+def test_a_study_resumed_on_other_data_or_seed_is_refused(study, monkeypatch, capfd):
+    # main() in this process (tests/inprocess.py); tests/test_reliability_tune.py runs the
+    # command on refused studies
+    from workbench.tune.__main__ import main
+
     exp = study[0]
     for change, what in (("sensors.noise=0.3", "base"), ("study.seed=1", "seed")):
-        p = tune(["study.name=s", "study.n_trials=9", *TINY, change], exp)
+        argv = ["study.name=s", "study.n_trials=9", *TINY, change]
+        env = {"WORKBENCH_EXPERIMENTS_DIR": str(exp)}
+        p = run_main(main, "workbench.tune", argv, exp.parent, monkeypatch, capfd, **env)
         assert p.returncode == 2, p.stderr[-2000:]
         assert f"exists with different settings ({what})" in p.stderr
     s = optuna.load_study(study_name="s", storage=f"sqlite:///{exp / 'studies/s/study.db'}")
@@ -198,8 +205,16 @@ def test_two_objectives_export_the_pareto_front(tmp_path):
         (["study=nosuch"], "unknown study option 'nosuch'"),
     ],
 )
-def test_malformed_study_exits_2_with_one_sentence(tmp_path, args, msg):
-    p = tune(["study.name=bad", *args], tmp_path / "exp")
+def test_malformed_study_exits_2_with_one_sentence(tmp_path, args, msg, monkeypatch, capfd):
+    # main() in this process (tests/inprocess.py); the refused resumption below and
+    # tests/test_reliability_tune.py run the command
+    from workbench.tune.__main__ import main
+
+    argv = ["study.name=bad", *args]
+    exp = str(tmp_path / "exp")
+    p = run_main(
+        main, "workbench.tune", argv, tmp_path, monkeypatch, capfd, WORKBENCH_EXPERIMENTS_DIR=exp
+    )
     assert p.returncode == 2, (p.stdout, p.stderr)
     lines = [ln for ln in p.stderr.strip().splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and msg in lines[0], p.stderr
@@ -248,16 +263,14 @@ def test_conditional_parameters_follow_their_condition():
         parse_space({"r": {"key": "model.rank", "type": "categorical", "choices": []}}, cfg)
 
 
-def test_a_report_builds_from_a_study_alone(study):
+def test_a_report_builds_from_a_study_alone(study, monkeypatch, capfd):
+    # main() in this process (tests/inprocess.py); tests/test_report.py runs the command
+    from workbench.report.__main__ import main
+
     exp = study[0]
     out = exp.parent / "study_report"
-    p = subprocess.run(
-        [sys.executable, "-m", "workbench.report", str(exp / "studies" / "s"), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        cwd=exp.parent,
-        timeout=600,
-    )
+    argv = [exp / "studies" / "s", "--out", out]
+    p = run_main(main, "workbench.report", argv, exp.parent, monkeypatch, capfd)
     assert p.returncode == 0, p.stderr
     import json
 
