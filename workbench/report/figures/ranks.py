@@ -108,9 +108,8 @@ def _rank_view(inputs: Inputs, ranks: tuple[int, ...]) -> _RankView:
         res, prim, got, skipped = _rank_series(inputs, ranks, "S5")
     except Skip as exc:
         raise Skip(f"{exc} The paper's window itself: {RUN_ANALYSIS}.") from None
-    idx = [CHANNELS.index(c) for c in CHANNELS]
     t, truth = got[0][2], got[0][3]
-    items = [(r, est[1][:, idx], _std_series(res, sel, "S5", prim)) for r, sel, _, _, est in got]
+    items = [(r, est[1], _std_series(res, sel, "S5", prim)) for r, sel, _, _, est in got]
     where = (
         f"{sample_text(res, 'S5', t)} (the stored 40 s segment; the paper's 1600-1700 s "
         f"window is in the paper analysis: {RUN_ANALYSIS}); other settings as "
