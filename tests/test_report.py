@@ -249,3 +249,18 @@ def test_analysis_settings_read_json_and_the_older_literal_alike():
     assert analysis_settings(as_json) == analysis_settings(as_literal) == d
     with pytest.raises(DataError, match="unreadable"):
         analysis_settings(xr.Dataset(attrs={"settings": "rank=6"}))
+
+
+def test_list_attributes_read_json_and_the_older_literal_and_refuse_other_kinds():
+    from workbench.errors import DataError
+    from workbench.report.select import stored_attr
+
+    new = xr.Dataset(attrs={"rom_dropped_inputs": json.dumps(["wind"])})
+    old = xr.Dataset(attrs={"rom_dropped_inputs": repr(["wind"])})
+    assert stored_attr(new, "rom_dropped_inputs", list, []) == ["wind"]
+    assert stored_attr(old, "rom_dropped_inputs", list, []) == ["wind"]
+    assert stored_attr(xr.Dataset(), "rom_dropped_inputs", list, []) == []
+    with pytest.raises(DataError, match="not a list"):
+        stored_attr(
+            xr.Dataset(attrs={"rom_dropped_inputs": '{"a": 1}'}), "rom_dropped_inputs", list, []
+        )

@@ -103,7 +103,7 @@ def _dataset(coords: Coords, out: Variables, cfg: AnalysisConfig) -> xr.Dataset:
 
 
 def _attrs(cfg: AnalysisConfig, recs: Mapping[str, xr.Dataset], fit: RomFit) -> dict:
-    """Provenance attributes; the settings as JSON (as an estimation's ``settings``)."""
+    """Provenance attributes; the structured ones (settings, cache keys, dropped inputs) as JSON."""
     r2 = recs[cfg.stochastic]
     settings = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(cfg).items()}
     dropped = [n for n, d in zip(INPUTS, fit.model.dropped, strict=True) if d]
@@ -116,8 +116,8 @@ def _attrs(cfg: AnalysisConfig, recs: Mapping[str, xr.Dataset], fit: RomFit) -> 
         "dt": DT,
         "source": str(r2.attrs.get("source", "")),
         "generator_version": str(r2.attrs.get("generator_version", "")),
-        "record_cache_keys": repr({d: recs[d].attrs.get("cache_key", "") for d in cfg.dlcs}),
-        "rom_dropped_inputs": repr(dropped),
+        "record_cache_keys": json.dumps({d: recs[d].attrs.get("cache_key", "") for d in cfg.dlcs}),
+        "rom_dropped_inputs": json.dumps(dropped),
         "workbench_version": __version__,
         "comment": str(recs[cfg.regular].attrs.get("comment", "")),
     }

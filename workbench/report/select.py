@@ -322,25 +322,42 @@ def sample_meta(results: xr.Dataset, sample: str) -> dict:
     }
 
 
-def analysis_settings(ds: xr.Dataset) -> dict:
-    """The analysis settings (``AnalysisConfig`` as stored), {} if there are none.
+def stored_attr(ds: xr.Dataset, name: str, kind: type, default: object) -> object:
+    """A structured attribute of an analysis (a dict or a list), ``default`` if absent.
 
     Stored as JSON; analyses written by earlier versions stored a Python literal of the same
-    dict, which is read too (a plain literal, never evaluated as code), so an older
-    ``analysis.nc`` gives the same report. Windows come back as lists ``[start, end]``.
+    value, which is read too (a plain literal, never evaluated as code), so an older
+    ``analysis.nc`` gives the same report.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The analysis.
+    name : str
+        Attribute name.
+    kind : {dict, list}
+        The type the value must have.
+    default : dict or list
+        Returned when the attribute is absent.
+
+    Returns
+    -------
+    dict or list
 
     Raises
     ------
     DataError
-        If the attribute is neither (a damaged file: the figures would silently fall back to
-        default windows).
+        If the attribute is neither JSON nor a literal of ``kind`` (a damaged file: the figures
+        would silently fall back to defaults).
     """
     import ast
     import json
 
     from workbench.errors import DataError
 
-    text = str(ds.attrs.get("settings", "{}"))
+    if name not in ds.attrs:
+        return default
+    text = str(ds.attrs[name])
     try:
         out = json.loads(text)
     except ValueError:
@@ -348,9 +365,18 @@ def analysis_settings(ds: xr.Dataset) -> dict:
             out = ast.literal_eval(text)
         except (ValueError, SyntaxError):
             raise DataError(
-                "the analysis input's settings attribute is unreadable; rerun "
+                f"the analysis input's {name} attribute is unreadable; rerun "
                 "`python -m workbench +point=figures`."
             ) from None
-    if not isinstance(out, dict):
-        raise DataError("the analysis input's settings attribute is not a mapping.")
+    if not isinstance(out, kind):
+        raise DataError(f"the analysis input's {name} attribute is not a {kind.__name__}.")
+    return out
+
+
+def analysis_settings(ds: xr.Dataset) -> dict:
+    """The analysis settings (``AnalysisConfig`` as stored, :func:`stored_attr`), {} if none.
+
+    Windows come back as lists ``[start, end]``.
+    """
+    out = stored_attr(ds, "settings", dict, {})
     return {k: list(v) if isinstance(v, tuple) else v for k, v in out.items()}

@@ -38,7 +38,7 @@ from workbench.report.figures.common import (
     window_text,
 )
 from workbench.report.inputs import Inputs
-from workbench.report.select import analysis_settings, base
+from workbench.report.select import analysis_settings, base, stored_attr
 
 
 def _clip_divergence(a, truth: np.ndarray, run: np.ndarray, t: np.ndarray) -> str:
@@ -256,7 +256,7 @@ def fig10_AB(inputs: Inputs, out_dir: Path) -> Figure:  # noqa: N802
     ins = [str(n) for n in ds["input"].values]
     from matplotlib.colors import SymLogNorm
 
-    dropped = [n for n in ins if n in str(ds.attrs.get("rom_dropped_inputs", "[]"))]
+    dropped = stored_attr(ds, "rom_dropped_inputs", list, [])
     ins = [f"{n}\n(dropped)" if n in dropped else n for n in ins]
     fig, ax = new_figure(1, 2, (12.5, 6.4), width_ratios=[16, 3.6])
     for a, M, xt, title in ((ax[0, 0], A, cols, "A"), (ax[0, 1], B, ins, "B")):
