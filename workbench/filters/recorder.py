@@ -1,7 +1,8 @@
 """What :func:`~workbench.filters.engine.run_filters` keeps of a batch of filter runs.
 
-:class:`FilterResult` is the container it returns; :class:`Recorder` allocates its per-step
-arrays and fills them after every :meth:`~workbench.filters.engine.FilterBank.step`;
+:class:`FilterResult` is the container it returns; :class:`Recorder` (a :class:`StepArrays`)
+allocates its per-step arrays and fills them after every
+:meth:`~workbench.filters.engine.FilterBank.step`;
 :func:`nees` is the consistency diagnostic against a known truth.
 """
 
@@ -88,7 +89,51 @@ class FilterResult:
     P_final: np.ndarray | None = None
 
 
-class Recorder:
+class StepArrays:
+    """The per-step arrays of a :class:`FilterResult` for B runs over T' steps.
+
+    Allocated as a result before its first step holds them (NaN, lambda = 1, no observations,
+    no refresh, noise scales 1); the batch :class:`Recorder` and the live replay's recorder
+    (:mod:`workbench.live.recorder`) fill them.
+
+    Parameters
+    ----------
+    bsz, tl, n_full, first : int
+        Runs, steps kept, dimension of the full state, absolute step of index 0.
+    """
+
+    def __init__(self, bsz: int, tl: int, n_full: int, first: int) -> None:
+        self.first = first
+        self.x_post = np.full((bsz, tl, n_full), np.nan)
+        self.x_prior = np.full((bsz, tl, n_full), np.nan)
+        self.lam = np.ones((bsz, tl))
+        self.nis = np.full((bsz, tl), np.nan)
+        self.n_obs = np.zeros((bsz, tl), int)
+        self.p_diag = np.full((bsz, tl, n_full), np.nan)
+        self.nees = np.full((bsz, tl), np.nan)
+        self.refreshed = np.zeros((bsz, tl), bool)
+        self.q_scale, self.r_scale = np.ones((bsz, tl)), np.ones((bsz, tl))
+        self.ferr = np.full((bsz, tl), np.nan)
+
+    def per_step(self) -> dict:
+        """The per-step fields of :class:`FilterResult` (and ``first``) by their names."""
+        return {
+            "first": self.first,
+            "x_post": self.x_post,
+            "x_prior": self.x_prior,
+            "lam": self.lam,
+            "nis": self.nis,
+            "n_obs": self.n_obs,
+            "p_diag": self.p_diag,
+            "nees": self.nees,
+            "refreshed": self.refreshed,
+            "forecast_error": self.ferr,
+            "q_scale": self.q_scale,
+            "r_scale": self.r_scale,
+        }
+
+
+class Recorder(StepArrays):
     """Allocates and fills the per-step outputs of :func:`~workbench.filters.engine.run_filters`.
 
     Parameters
@@ -108,20 +153,10 @@ class Recorder:
     def __init__(
         self, bsz, t_len, first, n_full, cov_runs, model_runs, model_steps, truth=None, rows=None
     ) -> None:
-        tl = t_len - first
+        super().__init__(bsz, t_len - first, n_full, first)
         self.truth, self.rows = truth, rows  # (S, T, n_t) per record (or None), run -> record
-        self.first, self.cov_runs, self.model_runs = first, cov_runs, model_runs
+        self.cov_runs, self.model_runs = cov_runs, model_runs
         self.model_steps = np.asarray(model_steps, int)
-        self.x_post = np.full((bsz, tl, n_full), np.nan)
-        self.x_prior = np.full((bsz, tl, n_full), np.nan)
-        self.lam = np.ones((bsz, tl))
-        self.nis = np.full((bsz, tl), np.nan)
-        self.n_obs = np.zeros((bsz, tl), int)
-        self.p_diag = np.full((bsz, tl, n_full), np.nan)
-        self.nees = np.full((bsz, tl), np.nan)
-        self.refreshed = np.zeros((bsz, tl), bool)
-        self.q_scale, self.r_scale = np.ones((bsz, tl)), np.ones((bsz, tl))
-        self.ferr = np.full((bsz, tl), np.nan)
         self.cov: dict[str, np.ndarray] = {}
         self.models: dict[str, np.ndarray] = {}
 
@@ -214,20 +249,9 @@ class Recorder:
         """
         c = self.cov
         return FilterResult(
-            first=self.first,
-            x_post=self.x_post,
-            x_prior=self.x_prior,
-            lam=self.lam,
-            nis=self.nis,
-            n_obs=self.n_obs,
-            p_diag=self.p_diag,
-            nees=self.nees,
-            refreshed=self.refreshed,
-            forecast_error=self.ferr,
+            **self.per_step(),
             threshold=tracker.threshold,
             counters=bank.counters,
-            q_scale=self.q_scale,
-            r_scale=self.r_scale,
             cov_runs=self.cov_runs,
             P_post=c.get("P_post"),
             P_prior=c.get("P_prior"),

@@ -8,12 +8,12 @@ import xarray as xr
 from workbench.data import STATES
 from workbench.errors import ConfigError
 from workbench.estimate.core import assemble, forecast_starts
-from workbench.filters.recorder import FilterResult, nees
+from workbench.filters.recorder import FilterResult, StepArrays, nees
 from workbench.live.estimator import Estimator
 from workbench.live.stretch import Stretch
 
 
-class ResultRecorder:
+class ResultRecorder(StepArrays):
     """What the batch path records (:func:`~workbench.filters.run_filters`), step by step.
 
     From the analysis segment's first step: posteriors and priors (scaled), lambda, NIS,
@@ -31,16 +31,9 @@ class ResultRecorder:
         if stretch.batch is None or stretch.config is None:
             raise ConfigError(f"this stretch has no batch counterpart: {stretch.why_not}")
         self.batch, self.cfg = stretch.batch, stretch.config
-        self.first = self.batch.seg_start
-        tl, n, m = stretch.n_steps - self.first, len(STATES), self.batch.inputs.shape[2]
-        self.x_post = np.full((1, tl, n), np.nan)
-        self.x_prior = np.full((1, tl, n), np.nan)
-        self.lam, self.nis = np.ones((1, tl)), np.full((1, tl), np.nan)
-        self.n_obs, self.refreshed = np.zeros((1, tl), int), np.zeros((1, tl), bool)
-        self.ferr = np.full((1, tl), np.nan)
-        self.p_diag = np.full((1, tl, n), np.nan)
-        self.nees = np.full((1, tl), np.nan)
-        self.q_scale, self.r_scale = np.ones((1, tl)), np.ones((1, tl))
+        first = self.batch.seg_start
+        n, m = len(STATES), self.batch.inputs.shape[2]
+        super().__init__(1, stretch.n_steps - first, n, first)
         self.truth = self.batch.preps[0].xs if self.cfg.diagnostics else None
         self.model_steps = forecast_starts(self.batch, self.cfg) + 1
         self._model_at = {int(k): i for i, k in enumerate(self.model_steps)}
@@ -89,20 +82,9 @@ class ResultRecorder:
         """
         bank = est.bank
         return FilterResult(
-            first=self.first,
-            x_post=self.x_post,
-            x_prior=self.x_prior,
-            lam=self.lam,
-            nis=self.nis,
-            n_obs=self.n_obs,
-            p_diag=self.p_diag,
-            nees=self.nees,
-            refreshed=self.refreshed,
-            forecast_error=self.ferr,
+            **self.per_step(),
             threshold=np.array(est.tracker.threshold, float),
             counters={k: v.copy() for k, v in bank.counters.items()},
-            q_scale=self.q_scale,
-            r_scale=self.r_scale,
             model_runs=np.zeros(1, int) if self.cfg.diagnostics else np.zeros(0, int),
             model_steps=self.model_steps,
             A_models=self.a_models,
