@@ -114,10 +114,10 @@ def test_energy_rank_rule_and_curve():
     assert compute_rank(x[:, :-1], 0.95) == r
 
 
-def test_prediction_reconstructs_the_record():
+def test_modal_reconstruction_reproduces_the_record():
     x, _ = damped_record()
     res = fit_dmd(x, DT, rank=6)
-    np.testing.assert_allclose(res.predict(x.shape[1]), x, atol=1e-8 * np.abs(x).max())
+    np.testing.assert_allclose(res.reconstruct(x.shape[1]), x, atol=1e-8 * np.abs(x).max())
 
 
 def test_modal_table_lists_conjugate_pairs_once_and_real_modes():

@@ -7,7 +7,7 @@ import pytest
 
 from workbench.errors import ConfigError
 from workbench.models.robust import fit_robust, kinematic_rows, stabilize
-from workbench.models.windowed import WindowConfig, WindowedDMDc
+from workbench.models.windowed import WindowConfig
 
 
 def noisy_system(n=4, m=1, steps=40_000, noise=0.3, seed=0):
@@ -29,9 +29,9 @@ def rel(a, b):
 
 def test_least_squares_is_biased_and_the_consistent_estimators_are_not():
     a, b, y, u, r = noisy_system()
-    a_ls, _, _ = fit_robust(y, u, method="ls", dt=0.025)
-    a_bc, _, _ = fit_robust(y, u, method="bcls", dt=0.025, r_diag=r)
-    a_iv, _, _ = fit_robust(y, u, method="iv", dt=0.025, iv_lags=2)
+    a_ls = fit_robust(y, u, method="ls", dt=0.025).A
+    a_bc = fit_robust(y, u, method="bcls", dt=0.025, r_diag=r).A
+    a_iv = fit_robust(y, u, method="iv", dt=0.025, iv_lags=2).A
     assert rel(a_ls, a) > 0.1  # errors in variables shrink A
     assert rel(a_bc, a) < 0.05 and rel(a_iv, a) < 0.08
     assert rel(a_bc, a) < 0.5 * rel(a_ls, a) and rel(a_iv, a) < 0.5 * rel(a_ls, a)
@@ -39,8 +39,10 @@ def test_least_squares_is_biased_and_the_consistent_estimators_are_not():
 
 def test_tls_runs_through_pydmd():
     a, _, y, u, _ = noisy_system(n=4, steps=5000)
-    a_t, b_t, _ = fit_robust(y, u, method="tls", dt=0.025, rank=4, tlsq_rank=4)
+    fit = fit_robust(y, u, method="tls", dt=0.025, rank=4, tlsq_rank=4)
+    a_t, b_t = fit.A, fit.B
     assert a_t.shape == (4, 4) and b_t.shape == (4, 1) and np.all(np.isfinite(a_t))
+    assert fit.method == "tls" and fit.rank == 4 and fit.U_hat is None
 
 
 def test_kinematic_rows_follow_the_trapezoid_rule():
@@ -48,7 +50,8 @@ def test_kinematic_rows_follow_the_trapezoid_rule():
     y = rng.standard_normal((4, 2000))
     u = rng.standard_normal((1, 1999))
     scale = np.array([2.0, 3.0, 0.5, 0.1])
-    a, b, _ = fit_robust(y, u, method="ls", dt=0.025, kinematic=True, scale=scale)
+    fit = fit_robust(y, u, method="ls", dt=0.025, kinematic=True, scale=scale)
+    a, b = fit.A, fit.B
     pos, gain = kinematic_rows(4, 0.025, scale)
     np.testing.assert_allclose(gain, 0.025 * scale[2:] / scale[:2])
     for i, g in zip(pos, gain, strict=True):
@@ -70,8 +73,6 @@ def test_stabilisation_pulls_eigenvalues_inside():
 def test_robust_methods_are_window_configs_and_not_the_fast_path():
     cfg = WindowConfig(method="iv", length=4000, rank=16, kinematic=True)
     assert not cfg.fast and WindowConfig().fast
-    with pytest.raises(ConfigError, match="identified window by window"):
-        WindowedDMDc(np.zeros((3, 5000)), np.zeros((1, 4999)), cfg, 0.025)
     with pytest.raises(ConfigError, match="unknown identification method"):
         WindowConfig(method="magic")
     with pytest.raises(ConfigError, match="stabilize must be in"):

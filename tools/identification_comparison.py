@@ -30,7 +30,6 @@ from workbench.data import (
     state_matrix,
 )
 from workbench.estimate import EstimationConfig, estimate
-from workbench.models.robust import fit_robust
 from workbench.models.windowed import WindowConfig, WindowedDMDc
 from workbench.reference import paper
 
@@ -61,28 +60,12 @@ def refresh_cost(wc: WindowConfig) -> float:
     x = Scaler.fit(y).transform(y).T
     u = input_matrix(ds).T
     u = (u - u.mean(1, keepdims=True)) / u.std(1, keepdims=True)
-    r = np.full(16, 0.2)
     end = x.shape[1] - 1
+    w = WindowedDMDc(x, u, wc, 0.025, workers=1, r_diag=np.full(16, 0.2), scale=np.ones(16))
+    count = 1000 if wc.fast else 3  # the robust methods fit long windows one by one
     t = time.perf_counter()
-    if wc.fast:
-        w = WindowedDMDc(x, u, wc, 0.025, workers=1)
-        w.identify(np.arange(end - 999, end + 1))
-        return (time.perf_counter() - t) / 1000
-    for _ in range(3):
-        fit_robust(
-            x[:, end - wc.length + 1 : end + 1],
-            u[:, end - wc.length + 1 : end],
-            method=wc.method,
-            dt=0.025,
-            r_diag=r,
-            rank=None,
-            iv_lags=wc.iv_lags,
-            tlsq_rank=wc.tlsq_rank,
-            kinematic=wc.kinematic,
-            scale=np.ones(16),
-            stabilize_rho=wc.stabilize,
-        )
-    return (time.perf_counter() - t) / 3
+    w.identify(np.arange(end - count + 1, end + 1))
+    return (time.perf_counter() - t) / count
 
 
 def main() -> None:

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.models.dmdc import predict
 from workbench.models.frequency import FrequencyCheck, frequency_check, welch
+from workbench.models.linear import predict
 
 __all__ = [
     "BANDS",
@@ -130,8 +130,8 @@ def forecast_skill(
     Parameters
     ----------
     models : list
-        One :class:`~workbench.models.dmdc.DMDcModel`-like object (attributes ``A``, ``B``,
-        ``n``, ``m``) per start: the model in force at that step.
+        One :class:`~workbench.models.linear.LinearModel` (at least ``A``, ``B``, ``n``,
+        ``m``) per start: the model in force at that step.
     x_start : numpy.ndarray
         (S, n) initial states of the forecasts (the filter's posteriors at the starts).
     inputs : numpy.ndarray

@@ -27,8 +27,9 @@ from workbench.analysis.numerics import (
 )
 from workbench.data.schema import DISPLACEMENTS, DT, INPUTS, STATES, state_matrix
 from workbench.models.dmd import fit_dmd
-from workbench.models.dmdc import DMDcModel, fit_dmdc, predict
+from workbench.models.dmdc import DMDcModel, fit_dmdc
 from workbench.models.frequency import refine_peak, welch
+from workbench.models.linear import predict
 
 #: Variables of a figure group: name -> (dims, values, units, long_name).
 Variables = dict[str, tuple]

@@ -44,6 +44,7 @@ from workbench.estimate.scores import coverage, score
 from workbench.filters import rts_smooth, run_filters
 from workbench.filters.astkf import project_psd
 from workbench.filters.init import residual_q0
+from workbench.models.dmdc import DMDcModel
 from workbench.models.source import FixedModel, ModelSource
 from workbench.models.windowed_source import OnlineWindowedSource, WindowedSource, fit_window
 
@@ -360,12 +361,12 @@ def _model_source(batch: Batch, cfg: EstimationConfig) -> ModelSource:
 
 def _offline_model(batch: Batch, cfg: EstimationConfig) -> FixedModel:
     """One (A, B) per sample from its whole training stretch, for every run of the sample."""
-    models = [_offline_fit(x, u, cfg)[0] for x, u in batch.train]
-    a = np.stack([m["A"] for m in models])[batch.sample]
-    return FixedModel(a, np.stack([m["B"] for m in models])[batch.sample])
+    models = [_offline_fit(x, u, cfg) for x, u in batch.train]
+    a = np.stack([m.A for m in models])[batch.sample]
+    return FixedModel(a, np.stack([m.B for m in models])[batch.sample])
 
 
-def _offline_fit(x: np.ndarray, u: np.ndarray, cfg: EstimationConfig) -> tuple[dict, int]:
+def _offline_fit(x: np.ndarray, u: np.ndarray, cfg: EstimationConfig) -> DMDcModel:
     """The configured identification over one long window (T_train snapshots)."""
     window = dataclasses.replace(cfg.window, length=x.shape[0])
     return fit_window(x.T, u[:-1].T, window, DT)
@@ -388,12 +389,12 @@ def _initial(batch: Batch, cfg: EstimationConfig, src) -> tuple:
         rn = _full_noise(p.r_diag, batch)
         if cfg.protocol == "offline":  # the fixed model and its residual on the training data
             x, u = batch.train[s][0].T, batch.train[s][1][:-1].T
-            first[s] = _offline_fit(batch.train[s][0], batch.train[s][1], cfg)[0]
+            first[s] = _offline_fit(batch.train[s][0], batch.train[s][1], cfg)
         else:
             sc = np.tile(p.std, n_x // 16)
-            first[s] = fit_window(x, u, cfg.window, DT, r_diag=rn, scale=sc)[0]
+            first[s] = fit_window(x, u, cfg.window, DT, r_diag=rn, scale=sc)
         noisy = cfg.q0_noise_correction and cfg.protocol == "measurement"
-        q_s = residual_q0(x, u, first[s]["A"], first[s]["B"], rn if noisy else None)
+        q_s = residual_q0(x, u, first[s].A, first[s].B, rn if noisy else None)
         pd = np.ones(len(STATES))
         pd[batch.measured] = p.r_diag
         rows = batch.sample == s
@@ -404,7 +405,7 @@ def _initial(batch: Batch, cfg: EstimationConfig, src) -> tuple:
     q0 = cfg.q0_scale * project_psd(q0, 1e-6)[0]
     if cfg.coordinates != "reduced":
         return x0, p0, q0, r0, batch.h
-    uh = np.stack([first[s]["U_hat"] for s in batch.sample])  # z = U^T x, first basis
+    uh = np.stack([first[s].U_hat for s in batch.sample])  # z = U^T x, first basis
     uht = uh.transpose(0, 2, 1)
     x0 = (uht @ x0[:, :, None])[..., 0]
     return x0, uht @ p0 @ uh, uht @ q0 @ uh, r0, batch.h @ uh[0]

@@ -204,9 +204,9 @@ class Estimator:
         self.source = OnlineWindowedSource(
             self.window, z[None], v[None, :-1], start=big_l, dt=self.dt
         )
-        first = fit_window(z.T, v[:-1].T, self.window, self.dt, r_diag=self._r_diag)[0]
+        first = fit_window(z.T, v[:-1].T, self.window, self.dt, r_diag=self._r_diag)
         noise = self._r_diag if self.q0_noise_correction else None
-        q0 = project_psd(residual_q0(z.T, v[:-1].T, first["A"], first["B"], noise)[None], 1e-6)
+        q0 = project_psd(residual_q0(z.T, v[:-1].T, first.A, first.B, noise)[None], 1e-6)
         x0 = np.nan_to_num(self.scaler.transform(yw[-1]))
         self.bank = FilterBank(
             [self.settings],

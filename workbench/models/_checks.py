@@ -67,3 +67,33 @@ def check_dt(dt: object) -> float:
     if not (v > 0 and np.isfinite(v)):
         raise ConfigError(f"dt must be a positive number of seconds, got {dt!r}.")
     return v
+
+
+def check_inputs(x: np.ndarray, u: object) -> np.ndarray:
+    """The inputs u_1 .. u_(N-1) as a 2-D (m, N - 1) float array, or one DataError naming the shape.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        (n, N) snapshots.
+    u : array_like
+        (m, N - 1) or (m, N) inputs; a 1-D array is one input.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    ua = np.asarray(u, dtype=float)
+    if ua.ndim == 1:
+        ua = ua[None, :]
+    if ua.ndim != 2:
+        raise DataError(f"inputs must be a 2-D array (inputs x snapshots), got shape {ua.shape}.")
+    if ua.shape[1] not in (x.shape[1] - 1, x.shape[1]):
+        raise DataError(
+            f"inputs have {ua.shape[1]} columns for {x.shape[1]} snapshots; expected "
+            f"{x.shape[1] - 1} (u_1..u_(N-1)) or {x.shape[1]}."
+        )
+    ua = ua[:, : x.shape[1] - 1]
+    if not np.all(np.isfinite(ua)):
+        raise DataError("inputs contain non-finite values; expected finite numbers.")
+    return ua

@@ -10,11 +10,19 @@ sum_{i<=r} sigma_i^2 / sum sigma^2 of the first snapshot matrix reaches a fracti
 0.95), and recorded with the whole energy curve. Frequencies and damping come from the
 eigenvalues and our dt (:mod:`workbench.models.modal`), never from PyDMD's ``frequency``
 (cycles per sample unless its time dictionary is set) or ``growth_rate`` (Re(lambda)/dt).
+
+:class:`DMDResult` is an autonomous :class:`~workbench.models.linear.LinearModel`
+(x_{k+1} = A x_k, m = 0): ``A`` is the real full operator Phi Lambda Phi^+ and ``B`` an (n, 0)
+array, so :func:`~workbench.models.linear.predict` forecasts from any state.
+:meth:`DMDResult.reconstruct` is the modal reconstruction of the record from its amplitudes
+(x_k = sum_i b_i phi_i lambda_i^(k-1), from x_1 only). The delay-embedded result
+(:class:`~workbench.models.hankel.HankelDMDResult`) extends this class.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -46,7 +54,7 @@ def select_rank(sigma: np.ndarray, rank: int | float) -> int:
 
 @dataclass(frozen=True)
 class DMDResult:
-    """Result of :func:`fit_dmd`.
+    """Result of :func:`fit_dmd`: an autonomous linear model x_{k+1} = A x_k (method.md §2).
 
     Attributes
     ----------
@@ -66,6 +74,10 @@ class DMDResult:
         Modal table (amplitude |b_i|).
     dt : float
         Sampling interval, s.
+    A : numpy.ndarray
+        (n, n) real full operator Phi Lambda Phi^+ (computed on first use).
+    B : numpy.ndarray
+        (n, 0): no inputs.
     """
 
     rank: int
@@ -77,7 +89,27 @@ class DMDResult:
     table: ModalTable
     dt: float
 
-    def predict(self, steps: int) -> np.ndarray:
+    @cached_property
+    def A(self) -> np.ndarray:
+        """(n, n) real full operator A = Phi Lambda Phi^+ (rank r)."""
+        return np.real(self.modes @ (self.eigs[:, None] * np.linalg.pinv(self.modes)))
+
+    @property
+    def B(self) -> np.ndarray:
+        """(n, 0) input matrix: DMD has no inputs."""
+        return np.zeros((self.n, 0))
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return self.modes.shape[0]
+
+    @property
+    def m(self) -> int:
+        """Input dimension (0)."""
+        return 0
+
+    def reconstruct(self, steps: int) -> np.ndarray:
         """Reconstruction x_k = sum_i b_i phi_i lambda_i^(k-1), k = 1..steps, shape (n, steps)."""
         k = np.arange(steps)
         return np.real(self.modes @ (self.amplitudes[:, None] * self.eigs[:, None] ** k[None]))

@@ -13,10 +13,16 @@ Two estimators on Omega = [X; U] ((n+m) x (N-1)) and X' = [x_2 .. x_N]:
 
 An input that is constant over the record (e.g. steady wind) makes Omega rank deficient: it is
 detected (spread below ``const_tol`` of its magnitude), dropped from the regression, and its
-column of B (and B~) set to zero; ``DMDcModel.dropped`` records it. Multi-step prediction from
-any initial state with any future input (:func:`predict`) and the one-step residuals
-(:func:`residuals`) fill PyDMD's gaps (its ``reconstructed_data`` cannot forecast from a new
-state or with new inputs).
+column of B (and B~) set to zero; ``DMDcModel.dropped`` records it.
+
+:class:`DMDcModel` is the one result type of every input-driven identification: this module's
+:func:`fit_dmdc`, the noise-robust :func:`workbench.models.robust.fit_robust` (``bcls``, ``iv``,
+``tls``, with the kinematic structure and the stabilisation) and each window of the W-DMD
+(:meth:`workbench.models.windowed.WindowedModels.model`). It satisfies
+:class:`workbench.models.linear.LinearModel`; the multi-step forecast from any initial state
+with any future input (:func:`workbench.models.linear.predict`) and the one-step residuals
+(:func:`workbench.models.linear.residuals`) are written there once for every model, filling
+PyDMD's gaps (its ``reconstructed_data`` cannot forecast from a new state or with new inputs).
 """
 
 from __future__ import annotations
@@ -27,14 +33,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench.errors import ConfigError, DataError
-from workbench.models._checks import as_snapshots, check_dt, check_rank
+from workbench.models._checks import as_snapshots, check_dt, check_inputs, check_rank
 
 METHODS = ("ls", "proctor")
 
 
 @dataclass(frozen=True)
 class DMDcModel:
-    """An identified linear model x_{k+1} = A x_k + B u_k.
+    """An identified linear model x_{k+1} = A x_k + B u_k (method.md §4).
+
+    The fields that an estimator does not produce hold documented neutral values: the
+    noise-robust models of :func:`~workbench.models.robust.fit_robust` have no reduced
+    coordinates (``A_tilde``, ``B_tilde``, ``U_hat`` are None: a kinematic or stabilised A is
+    not of the form U^ A~ U^T), ``p`` None, ``ridge`` 0, ``cond_omega`` NaN and empty
+    singular values; the W-DMD windows (:meth:`~workbench.models.windowed.WindowedModels.model`)
+    keep no singular values either.
 
     Attributes
     ----------
@@ -42,42 +55,49 @@ class DMDcModel:
         (n, n) full-state transition matrix (rank r).
     B : numpy.ndarray
         (n, m) input matrix (zero columns for dropped inputs).
-    A_tilde, B_tilde : numpy.ndarray
-        Reduced operators in the coordinates z = U_hat^T x, (r, r) and (r, m).
-    U_hat : numpy.ndarray
-        (n, r) orthonormal basis (leading left singular vectors of X').
+    A_tilde, B_tilde : numpy.ndarray or None
+        Reduced operators in the coordinates z = U_hat^T x, (r, r) and (r, m); None for the
+        noise-robust estimators.
+    U_hat : numpy.ndarray or None
+        (n, r) orthonormal basis (leading left singular vectors of X'); None for the
+        noise-robust estimators.
     rank : int
-        r.
+        r (n when a noise-robust model is not projected).
     method : str
-        ``"ls"`` or ``"proctor"``.
-    p : int
-        Truncation of Omega (Proctor) or its numerical rank (least squares).
+        The estimator: ``"ls"`` or ``"proctor"`` (:func:`fit_dmdc`), ``"bcls"``, ``"iv"``,
+        ``"tls"`` or ``"ls"`` (:func:`~workbench.models.robust.fit_robust`).
+    p : int or None
+        Truncation of Omega (Proctor) or its numerical rank (least squares); 0 where a W-DMD
+        window does not record it, None for the noise-robust estimators.
     ridge : float
-        Ridge parameter mu (least squares).
+        Ridge parameter mu (least squares; 0 otherwise).
     dropped : numpy.ndarray
         (m,) bool, inputs dropped as constant.
     cond_omega : float
-        Condition number of the Omega actually regressed on.
+        Condition number of the Omega actually regressed on (NaN: not computed).
     sigma_omega, sigma_xp : numpy.ndarray
-        Singular values of Omega and of X'.
+        Singular values of Omega and of X' (empty: not computed).
     dt : float
         Sampling interval, s.
+    moved_eigs : int
+        Eigenvalues the stabilisation pulled back inside its radius (0 without it).
     """
 
     A: np.ndarray
     B: np.ndarray
-    A_tilde: np.ndarray
-    B_tilde: np.ndarray
-    U_hat: np.ndarray
+    A_tilde: np.ndarray | None
+    B_tilde: np.ndarray | None
+    U_hat: np.ndarray | None
     rank: int
     method: str
-    p: int
+    p: int | None
     ridge: float
     dropped: np.ndarray
     cond_omega: float
     sigma_omega: np.ndarray
     sigma_xp: np.ndarray
     dt: float
+    moved_eigs: int = 0
 
     @property
     def n(self) -> int:
@@ -111,36 +131,6 @@ def constant_inputs(u: np.ndarray, const_tol: float = 1e-9) -> np.ndarray:
     spread = u.max(axis=1) - u.min(axis=1)
     scale = np.maximum(1.0, np.abs(u).max(axis=1))
     return spread <= const_tol * scale
-
-
-def check_inputs(x: np.ndarray, u: object) -> np.ndarray:
-    """The inputs as a 2-D (m, N - 1 or N) float array, or one DataError naming the shape.
-
-    Parameters
-    ----------
-    x : numpy.ndarray
-        (n, N) snapshots.
-    u : array_like
-        (m, N - 1) or (m, N) inputs; a 1-D array is one input.
-
-    Returns
-    -------
-    numpy.ndarray
-    """
-    ua = np.asarray(u, dtype=float)
-    if ua.ndim == 1:
-        ua = ua[None, :]
-    if ua.ndim != 2:
-        raise DataError(f"inputs must be a 2-D array (inputs x snapshots), got shape {ua.shape}.")
-    if ua.shape[1] not in (x.shape[1] - 1, x.shape[1]):
-        raise DataError(
-            f"inputs have {ua.shape[1]} columns for {x.shape[1]} snapshots; expected "
-            f"{x.shape[1] - 1} (u_1..u_(N-1)) or {x.shape[1]}."
-        )
-    ua = ua[:, : x.shape[1] - 1]
-    if not np.all(np.isfinite(ua)):
-        raise DataError("inputs contain non-finite values; expected finite numbers.")
-    return ua
 
 
 def _basis(xp: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray]:
@@ -309,58 +299,3 @@ def _fit_proctor(
     a_t = np.real(np.asarray(ref.operator.as_numpy_array))
     b_t = u_hat.T @ np.real(np.asarray(ref.B))
     return u_hat, a_t, b_t, p_used
-
-
-def predict(model: DMDcModel, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
-    """Free-run forecast x_{k+1} = A x_k + B u_k from any initial state with any inputs.
-
-    Parameters
-    ----------
-    model : DMDcModel
-        Identified model.
-    x0 : numpy.ndarray
-        (n,) initial state.
-    inputs : numpy.ndarray
-        (m, K) future inputs u_0 .. u_(K-1).
-
-    Returns
-    -------
-    numpy.ndarray
-        (n, K + 1): x_0 .. x_K.
-    """
-    x0 = np.asarray(x0, float).ravel()
-    if x0.size != model.n:
-        raise DataError(f"x0 has {x0.size} entries; the model has {model.n} states.")
-    u = np.asarray(inputs, float)
-    if u.ndim == 1:
-        u = u[None, :]
-    if u.shape[0] != model.m:
-        raise DataError(f"inputs have {u.shape[0]} rows; the model has {model.m} inputs.")
-    out = np.empty((model.n, u.shape[1] + 1))
-    out[:, 0] = x0
-    bu = model.B @ u
-    for k in range(u.shape[1]):
-        out[:, k + 1] = model.A @ out[:, k] + bu[:, k]
-    return out
-
-
-def residuals(model: DMDcModel, snapshots: np.ndarray, inputs: np.ndarray) -> np.ndarray:
-    """One-step residuals r_k = x_{k+1} - (A x_k + B u_k).
-
-    Parameters
-    ----------
-    model : DMDcModel
-        Identified model.
-    snapshots : numpy.ndarray
-        (n, N) states.
-    inputs : numpy.ndarray
-        (m, N-1) inputs.
-
-    Returns
-    -------
-    numpy.ndarray
-        (n, N - 1) residuals (their covariance is the default Q0 of the filter).
-    """
-    x = as_snapshots(snapshots)
-    u = check_inputs(x, inputs)
-    return x[:, 1:] - (model.A @ x[:, :-1] + model.B @ u)

@@ -5,6 +5,12 @@ represent more oscillations than channels, but it also introduces spurious modes
 with no counterpart in the un-embedded system (often heavily damped or at high frequency). The
 modal table of :func:`fit_hankel_dmd` flags them by comparing each mode's continuous eigenvalue
 with those of a reference model (by default the plain DMD of the same record at the same rank).
+
+:class:`HankelDMDResult` is a :class:`~workbench.models.dmd.DMDResult` of the embedded record
+(its fields, the operator A = Phi Lambda Phi^+ of the (n d)-dimensional embedded state, an
+(n d, 0) ``B``, :meth:`~workbench.models.dmd.DMDResult.reconstruct`) with the delay depth and
+the spurious-mode flags added; :func:`workbench.models.linear.predict` forecasts the embedded
+state.
 """
 
 from __future__ import annotations
@@ -16,37 +22,27 @@ import numpy as np
 
 from workbench.errors import ConfigError
 from workbench.models._checks import as_snapshots, check_dt
-from workbench.models.dmd import fit_dmd, select_rank
-from workbench.models.modal import ModalTable, continuous, modal_table
+from workbench.models.dmd import DMDResult, fit_dmd, select_rank
+from workbench.models.modal import continuous, modal_table
 
 
 @dataclass(frozen=True)
-class HankelDMDResult:
-    """Result of :func:`fit_hankel_dmd`.
+class HankelDMDResult(DMDResult):
+    """Result of :func:`fit_hankel_dmd`: the DMD of the delay-embedded record (method.md §3).
 
     Attributes
     ----------
+    rank, sigma, energy, eigs, modes, amplitudes, table, dt, A, B
+        As :class:`~workbench.models.dmd.DMDResult`, of the embedded record: ``sigma`` and
+        ``energy`` of its first snapshot matrix, modes (n d x rank), A (n d x n d).
     d : int
         Delay depth (number of stacked copies).
-    rank : int
-        Truncation rank of the embedded DMD.
-    eigs, modes, amplitudes : numpy.ndarray
-        Eigenvalues, modes (n d x rank) and amplitudes of the embedded DMD.
-    table : ModalTable
-        Modal table.
     spurious : numpy.ndarray
         One flag per table row: no reference eigenvalue within ``tol`` (relative, in s).
-    dt : float
     """
 
     d: int
-    rank: int
-    eigs: np.ndarray
-    modes: np.ndarray
-    amplitudes: np.ndarray
-    table: ModalTable
     spurious: np.ndarray
-    dt: float
 
 
 def fit_hankel_dmd(
@@ -90,7 +86,8 @@ def fit_hankel_dmd(
         raise ConfigError(f"a delay depth of {d} leaves too few snapshots of the {x.shape[1]}.")
     n = x.shape[0]
     emb = np.vstack([x[:, i : x.shape[1] - d + 1 + i] for i in range(d)])
-    r = select_rank(np.linalg.svd(emb[:, :-1], compute_uv=False), rank)
+    sigma = np.linalg.svd(emb[:, :-1], compute_uv=False)
+    r = select_rank(sigma, rank)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # PyDMD's condition-number warning
         dmd = hankel_preprocessing(DMD(svd_rank=int(r), exact=True), d=int(d))
@@ -104,12 +101,14 @@ def fit_hankel_dmd(
     dist = np.abs(table.s[:, None] - s_ref[None, :]) / np.maximum(np.abs(s_ref)[None, :], 1e-12)
     spurious = dist.min(axis=1) > tol if s_ref.size else np.ones(len(table), bool)
     return HankelDMDResult(
-        d=int(d),
         rank=int(eigs.size),
+        sigma=sigma,
+        energy=np.cumsum(sigma**2) / np.sum(sigma**2),
         eigs=eigs,
         modes=np.asarray(dmd.modes),
         amplitudes=amps,
         table=table,
-        spurious=spurious,
         dt=dt,
+        d=int(d),
+        spurious=spurious,
     )

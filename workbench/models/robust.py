@@ -25,6 +25,14 @@ vectors of X'~), optionally with the kinematic structure imposed and the spectru
   scaled coordinates with the channel scales; only the 8 rate rows are estimated.
 * ``stabilize=rho`` — eigenvalues of A with |lambda| > rho are pulled radially to rho (real
   eigen-decomposition A = V Lambda V^-1 reassembled; recorded).
+
+:func:`fit_robust` returns a :class:`~workbench.models.dmdc.DMDcModel`, the one result type of
+every input-driven identification: ``method`` is the estimator's name, ``moved_eigs`` the
+eigenvalues the stabilisation moved, ``dropped`` the constant inputs left out; a robust model
+has no reduced coordinates (``A_tilde``, ``B_tilde``, ``U_hat`` and ``p`` are None), no ridge
+(0), and its singular values and cond(Omega) are not computed (empty arrays, NaN). The W-DMD
+identifies these methods window by window through the same function
+(:class:`workbench.models.windowed.WindowedDMDc`).
 """
 
 from __future__ import annotations
@@ -32,6 +40,8 @@ from __future__ import annotations
 import numpy as np
 
 from workbench.errors import ConfigError, DataError
+from workbench.models._checks import check_dt
+from workbench.models.dmdc import DMDcModel
 
 ROBUST_METHODS = ("bcls", "iv", "tls")
 
@@ -174,8 +184,8 @@ def fit_robust(
     kinematic: bool = False,
     scale: np.ndarray | None = None,
     stabilize_rho: float | None = None,
-) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Identify (A, B) from a noisy record with a consistent or noise-robust estimator.
+) -> DMDcModel:
+    """Identify x_{k+1} = A x_k + B u_k from a noisy record with a noise-robust estimator.
 
     Parameters
     ----------
@@ -204,9 +214,12 @@ def fit_robust(
 
     Returns
     -------
-    (numpy.ndarray, numpy.ndarray, dict)
-        A (n, n), B (n, m) and a record of what was done (``moved_eigs``, ``dropped``).
+    DMDcModel
+        A (n, n), B (n, m), the estimator as ``method``, ``rank`` (n when not projected),
+        ``dropped`` inputs and ``moved_eigs``; the fields that do not apply hold the neutral
+        values of the module docstring.
     """
+    dt = check_dt(dt)
     x = np.asarray(x, float)
     u = np.asarray(u, float)[:, : x.shape[1] - 1]
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
@@ -225,7 +238,23 @@ def fit_robust(
     moved = 0
     if stabilize_rho is not None:
         a, moved = stabilize(a, float(stabilize_rho))
-    return a, b, {"moved_eigs": moved, "dropped": ~keep}
+    return DMDcModel(
+        A=a,
+        B=b,
+        A_tilde=None,
+        B_tilde=None,
+        U_hat=None,
+        rank=int(rank) if rank is not None and rank < n else n,
+        method=method,
+        p=None,
+        ridge=0.0,
+        dropped=~keep,
+        cond_omega=float("nan"),
+        sigma_omega=np.array([]),
+        sigma_xp=np.array([]),
+        dt=dt,
+        moved_eigs=moved,
+    )
 
 
 def _regression(x, uk, method: str, r_diag, rank, iv_lags: int, tlsq_rank) -> np.ndarray:

@@ -30,6 +30,17 @@ views of the record (no incremental updates, so no error accumulates along the r
 Windows in which an input is constant are grouped and solved without that input (its B column
 is zero, recorded in ``dropped``).
 
+**Every method.** :meth:`WindowedDMDc.identify` and :func:`identify_stack` take every
+identification method of :class:`WindowConfig`: the batched path above where ``config.fast``
+(``ls``/``proctor`` without kinematic structure or stabilisation), and otherwise the
+noise-robust estimators (``bcls``, ``iv``, ``tls``, kinematic, stabilised) window by window with
+:func:`workbench.models.robust.fit_robust` (serially; they are meant for long windows refreshed
+every few seconds). Both return :class:`WindowedModels`, whose :meth:`WindowedModels.model` is
+the :class:`~workbench.models.dmdc.DMDcModel` of one window (for a robust window: equal to
+``fit_robust`` on it). Robust windows have no reduced coordinates (``A_tilde``, ``B_tilde``,
+``U_hat`` are None) and no sigma_r / sigma_(r+1) (NaN); they record the eigenvalues the
+stabilisation moved (``moved_eigs``, zero on the fast path).
+
 When a filter takes a new model (``every``, ``every_n``, ``threshold``, ``never``) is decided by
 :class:`workbench.models.source.RefreshPolicy`; :mod:`workbench.models.windowed_source` serves
 the windows' models to the filters. The settings are :class:`WindowConfig`
@@ -46,16 +57,15 @@ import os
 import threading
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 
 import numpy as np
 import threadpoolctl
 from numpy.lib.stride_tricks import sliding_window_view
 
 from workbench.errors import ConfigError, DataError
-from workbench.models._checks import as_snapshots, check_dt, check_rank
-from workbench.models.dmdc import DMDcModel, check_inputs
+from workbench.models._checks import as_snapshots, check_dt, check_inputs, check_rank
 from workbench.models.window_config import REFRESH, SOURCES, WindowConfig
+from workbench.models.window_models import WindowedModels, robust_extras, robust_windows
 from workbench.models.window_solvers import identify_windows
 
 __all__ = [
@@ -67,65 +77,6 @@ __all__ = [
     "WindowedModels",
     "identify_stack",
 ]
-
-
-@dataclass(frozen=True)
-class WindowedModels:
-    """Models of a set of windows (first axis: window).
-
-    Attributes
-    ----------
-    ends : numpy.ndarray
-        (K,) index of each window's last snapshot.
-    A, B : numpy.ndarray
-        (K, n, n) and (K, n, m) full-state models.
-    A_tilde, B_tilde, U_hat : numpy.ndarray
-        (K, r, r), (K, r, m), (K, n, r) reduced operators and bases.
-    dropped : numpy.ndarray
-        (K, m) inputs dropped as constant.
-    cond_omega : numpy.ndarray
-        (K,) NaN where the fast path was safe (cond(Omega) below ~1e5; exact values from
-        :meth:`WindowedDMDc.condition`), inf where the window took the SVD path (or the
-        condition number itself for truncated Proctor).
-    sigma_gap : numpy.ndarray
-        (K,) sigma_r / sigma_(r+1) of X' (near 1: the rank-r subspace is ill defined).
-    config : WindowConfig
-    dt : float
-    """
-
-    ends: np.ndarray
-    A: np.ndarray
-    B: np.ndarray
-    A_tilde: np.ndarray
-    B_tilde: np.ndarray
-    U_hat: np.ndarray
-    dropped: np.ndarray
-    cond_omega: np.ndarray
-    sigma_gap: np.ndarray
-    config: WindowConfig
-    dt: float
-
-    def __len__(self) -> int:
-        return int(self.ends.size)
-
-    def model(self, i: int) -> DMDcModel:
-        """The i-th window's model as a :class:`DMDcModel` (singular values not kept)."""
-        return DMDcModel(
-            A=self.A[i],
-            B=self.B[i],
-            A_tilde=self.A_tilde[i],
-            B_tilde=self.B_tilde[i],
-            U_hat=self.U_hat[i],
-            rank=self.config.rank,
-            method=self.config.method,
-            p=self.config.p or 0,
-            ridge=self.config.ridge,
-            dropped=self.dropped[i],
-            cond_omega=float(self.cond_omega[i]),
-            sigma_omega=np.array([]),
-            sigma_xp=np.array([]),
-            dt=self.dt,
-        )
 
 
 def _solve_batch(omx: np.ndarray, cfg: WindowConfig, n: int) -> dict:
@@ -232,7 +183,7 @@ def _default_workers(workers: object) -> int:
 
 
 class WindowedDMDc:
-    """Windowed identification over one record.
+    """Windowed identification over one record, for every method of :class:`WindowConfig`.
 
     Parameters
     ----------
@@ -241,12 +192,17 @@ class WindowedDMDc:
     inputs : numpy.ndarray
         (m, N-1) or (m, N) inputs.
     config : WindowConfig
-        Window settings.
+        Window settings (the batched path where ``config.fast``, else window by window with
+        :func:`~workbench.models.robust.fit_robust`; module docstring).
     dt : float
         Sampling interval, s.
     workers : int, optional
         Threads for the batched solve (default: the usable cores, at most 4); BLAS is
         held at :data:`BLAS_THREADS` threads while they run.
+    r_diag : numpy.ndarray, optional
+        (n,) sensor noise variances of the record (scaled units; used by ``bcls`` only).
+    scale : numpy.ndarray, optional
+        (n,) channel scales, physical standard deviations (used by ``kinematic`` only).
     """
 
     def __init__(
@@ -256,21 +212,19 @@ class WindowedDMDc:
         config: WindowConfig,
         dt: float,
         workers: int | None = None,
+        *,
+        r_diag: np.ndarray | None = None,
+        scale: np.ndarray | None = None,
     ) -> None:
         # row-major copies: the window views and the per-window input ranges then run along
         # contiguous memory (a transposed record made the constant-input test ~10 us/window)
         self.x = np.ascontiguousarray(as_snapshots(snapshots))
         self.u = np.ascontiguousarray(check_inputs(self.x, inputs))
-        if not config.fast:
-            raise ConfigError(
-                f"the batched W-DMD handles ls/proctor without kinematic or "
-                f"stabilize; {config.method!r} is identified window by window "
-                "(workbench.models.robust.fit_robust)."
-            )
         self.cfg = config
         self.dt = check_dt(dt)
         self.workers = _default_workers(workers)
         n, big_n = self.x.shape
+        self.r_diag, self.scale = robust_extras(config, 1, n, r_diag, scale)
         check_rank(config.rank, n)
         if config.length > big_n:
             raise ConfigError(
@@ -337,7 +291,7 @@ class WindowedDMDc:
         return out
 
     def identify(self, ends: np.ndarray | int) -> WindowedModels:
-        """Identify the windows ending at ``ends`` (batched; see module docstring).
+        """Identify the windows ending at ``ends`` (batched or window by window; module docstring).
 
         Parameters
         ----------
@@ -352,6 +306,8 @@ class WindowedDMDc:
         big_l = self.cfg.length
         if e.size and (e.min() < big_l - 1 or e.max() > self.x.shape[1] - 1):
             raise ConfigError(f"window ends must lie in [{big_l - 1}, {self.x.shape[1] - 1}].")
+        if not self.cfg.fast:
+            return self._identify_robust(e)
         n, m, r = self.x.shape[0], self.u.shape[0], self.cfg.rank
         starts = e - (big_l - 1)
         u_views = sliding_window_view(self.u, big_l - 1, axis=1)  # (m, N-L+1, L-1)
@@ -402,15 +358,34 @@ class WindowedDMDc:
             dropped=dropped,
             cond_omega=out["cond"],
             sigma_gap=out["gap"],
+            moved_eigs=np.zeros(k, int),
             config=self.cfg,
             dt=self.dt,
         )
 
+    def _identify_robust(self, e: np.ndarray) -> WindowedModels:
+        """The windows ending at ``e``, one :func:`fit_robust` each (noise-robust methods)."""
+        big_l = self.cfg.length
+        xv = sliding_window_view(self.x, big_l, axis=1).transpose(1, 0, 2)  # (J, n, L) view
+        uv = sliding_window_view(self.u, big_l - 1, axis=1).transpose(1, 0, 2)
+        rd = None if self.r_diag is None else self.r_diag[0]
+        sc = None if self.scale is None else self.scale[0]
+        return robust_windows(xv, uv, self.cfg, self.dt, e - (big_l - 1), e, r_diag=rd, scale=sc)
+
 
 def identify_stack(
-    x_windows: np.ndarray, u_windows: np.ndarray, config: WindowConfig
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    x_windows: np.ndarray,
+    u_windows: np.ndarray,
+    config: WindowConfig,
+    dt: float,
+    *,
+    r_diag: np.ndarray | None = None,
+    scale: np.ndarray | None = None,
+) -> WindowedModels:
     """Identify models from a stack of arbitrary windows (e.g. filter posterior histories).
+
+    Every method of :class:`WindowConfig`: the batched solve where ``config.fast``, else one
+    :func:`~workbench.models.robust.fit_robust` per window (module docstring).
 
     Parameters
     ----------
@@ -419,18 +394,26 @@ def identify_stack(
     u_windows : numpy.ndarray
         (K, m, L - 1) input windows.
     config : WindowConfig
-        Rank, method, ridge, p, const_tol (length is taken from the arrays).
+        Rank, method and its settings (length is taken from the arrays).
+    dt : float
+        Sampling interval, s.
+    r_diag, scale : numpy.ndarray, optional
+        Sensor noise variances (``bcls``) and channel scales (``kinematic``): (n,) for every
+        window or (K, n), one row per window.
 
     Returns
     -------
-    dict of numpy.ndarray
-        ``A`` (K, n, n), ``B`` (K, n, m), ``A_tilde`` (K, r, r), ``B_tilde`` (K, r, m),
-        ``U_hat`` (K, n, r) and ``dropped`` (K, m).
+    WindowedModels
+        ``ends`` holds L - 1 (each window's last snapshot within itself).
     """
     xw = np.asarray(x_windows, float)
     uw = np.asarray(u_windows, float)
     k, n, big_l = xw.shape
     m = uw.shape[1]
+    ends = np.full(k, big_l - 1)
+    dt = check_dt(dt)
+    if not config.fast:
+        return robust_windows(xw, uw, config, dt, np.arange(k), ends, r_diag=r_diag, scale=scale)
     spread = uw.max(axis=2) - uw.min(axis=2)
     dropped = spread <= config.const_tol * np.maximum(1.0, np.abs(uw).max(axis=2))
     r = config.rank
@@ -440,15 +423,29 @@ def identify_stack(
         "A_tilde": np.zeros((k, r, r)),
         "B_tilde": np.zeros((k, r, m)),
         "U_hat": np.zeros((k, n, r)),
-        "dropped": dropped,
+        "cond": np.zeros(k),
+        "gap": np.zeros(k),
     }
     for pattern in np.unique(dropped, axis=0):
         sel = np.nonzero(np.all(dropped == pattern, axis=1))[0]
         keep = np.nonzero(~pattern)[0]
         omx = np.concatenate([xw[sel, :, :-1], uw[sel][:, keep], xw[sel, :, 1:]], axis=1)
         res = _solve_batch(omx, config, n)
-        for key in ("A", "A_tilde", "U_hat"):
+        for key in ("A", "A_tilde", "U_hat", "cond", "gap"):
             out[key][sel] = res[key]
         out["B"][np.ix_(sel, np.arange(n), keep)] = res["B"]
         out["B_tilde"][np.ix_(sel, np.arange(r), keep)] = res["B_tilde"]
-    return out
+    return WindowedModels(
+        ends=ends,
+        A=out["A"],
+        B=out["B"],
+        A_tilde=out["A_tilde"],
+        B_tilde=out["B_tilde"],
+        U_hat=out["U_hat"],
+        dropped=dropped,
+        cond_omega=out["cond"],
+        sigma_gap=out["gap"],
+        moved_eigs=np.zeros(k, int),
+        config=config,
+        dt=dt,
+    )

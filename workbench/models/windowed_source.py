@@ -1,9 +1,10 @@
 """W-DMD model sources: the model of the window ending at k - 1, for every filter run.
 
-Two implementations of :class:`~workbench.models.source.ModelSource` over the same
-identification (:mod:`workbench.models.windowed`, every variant of ``conf/model``: the batched
-``ls`` / ``proctor`` fast path, and the noise-robust ``bcls`` / ``iv`` / ``tls`` with their
-kinematic and stabilised forms window by window):
+Two implementations of :class:`~workbench.models.source.ModelSource` over the same public
+identification (:mod:`workbench.models.windowed`: :meth:`WindowedDMDc.identify` over a record,
+:func:`identify_stack` over separate windows), which takes every variant of ``conf/model``: the
+batched ``ls`` / ``proctor`` fast path, and the noise-robust ``bcls`` / ``iv`` / ``tls`` with
+their kinematic and stabilised forms window by window:
 
 * :class:`WindowedSource` — over whole records known in advance (the measurement and truth
   protocols): windows are identified in chunks as the filter advances, so memory holds one
@@ -14,18 +15,23 @@ kinematic and stabilised forms window by window):
 
 Both work in full coordinates (A = U^ A~ U^T, 16 x 16) or in the reduced coordinates
 z = U^T x (A~, B~, H_k = H U^_k and the basis change T_k = U^_k^T U^_(k-1) at a refresh,
-method.md §4).
+method.md §4). :func:`fit_window` identifies one window (the first model of a run, a fixed
+model) and returns its :class:`~workbench.models.dmdc.DMDcModel`.
 """
 
 from __future__ import annotations
 
-from collections import OrderedDict
-
 import numpy as np
 
 from workbench.errors import ConfigError
+from workbench.models.dmdc import DMDcModel
 from workbench.models.source import ModelStep, RefreshPolicy
-from workbench.models.windowed import WindowConfig, WindowedDMDc, identify_stack
+from workbench.models.windowed import (
+    WindowConfig,
+    WindowedDMDc,
+    WindowedModels,
+    identify_stack,
+)
 
 KEYS_FULL = ("A", "B")
 KEYS_REDUCED = ("A_tilde", "B_tilde", "U_hat")
@@ -39,8 +45,8 @@ def fit_window(
     *,
     r_diag: np.ndarray | None = None,
     scale: np.ndarray | None = None,
-) -> tuple[dict, int]:
-    """Identify one window with any method of ``conf/model``.
+) -> DMDcModel:
+    """Identify one window with any method of ``conf/model`` (:func:`identify_stack`).
 
     Parameters
     ----------
@@ -57,29 +63,12 @@ def fit_window(
 
     Returns
     -------
-    (dict, int)
-        ``A``, ``B`` (and ``A_tilde``, ``B_tilde``, ``U_hat`` on the fast path), and the number
-        of eigenvalues the stabilisation moved.
+    DMDcModel
+        The window's model (reduced coordinates on the fast path only; ``moved_eigs``: the
+        eigenvalues the stabilisation moved).
     """
-    if config.fast:
-        res = identify_stack(x[None], u[None], config)
-        return {k: res[k][0] for k in KEYS_FULL + KEYS_REDUCED}, 0
-    from workbench.models.robust import fit_robust
-
-    a, b, info = fit_robust(
-        x,
-        u,
-        method=config.method,
-        dt=dt,
-        r_diag=r_diag,
-        rank=config.rank if config.rank < x.shape[0] else None,
-        iv_lags=config.iv_lags,
-        tlsq_rank=config.tlsq_rank,
-        kinematic=config.kinematic,
-        scale=scale,
-        stabilize_rho=config.stabilize,
-    )
-    return {"A": a, "B": b}, int(info["moved_eigs"])
+    res = identify_stack(x[None], u[None], config, dt, r_diag=r_diag, scale=scale)
+    return res.model(0)
 
 
 class _RunModels:
@@ -94,9 +83,10 @@ class _RunModels:
         if reduced and h is None:
             raise ConfigError("reduced coordinates need the observation matrix H.")
 
-    def set(self, i: int | np.ndarray, models: dict) -> None:
+    def set(self, i: int | np.ndarray, models: DMDcModel | WindowedModels) -> None:
+        """Runs ``i`` take a model (or, for an index array, one window of a stack each)."""
         for k, v in self.cur.items():
-            v[i] = models[k]
+            v[i] = getattr(models, k)
 
     def step(self, k: int, start: int, refreshed: np.ndarray) -> ModelStep:
         if not self.reduced:
@@ -164,12 +154,11 @@ class WindowedSource:
         self.runs = _RunModels(self.rows.size, n, inputs.shape[2], config.rank, reduced, h)
         self.moved = np.zeros(s, int)  # eigenvalues moved by the stabilisation, per record
         self._groups = [(int(r), np.nonzero(self.rows == r)[0]) for r in np.unique(self.rows)]
-        self._wdmd = [None] * s
+        self._wdmd: list[WindowedDMDc | None] = [None] * s
         self._blocks: list[dict] = [{} for _ in range(s)]
-        self._lru: OrderedDict = OrderedDict()
 
-    def window(self, s: int, end: int) -> dict:
-        """The models of record ``s``'s window ending at ``end`` (identified on demand).
+    def window(self, s: int, end: int) -> DMDcModel:
+        """The model of record ``s``'s window ending at ``end`` (identified on demand).
 
         Parameters
         ----------
@@ -180,45 +169,37 @@ class WindowedSource:
 
         Returns
         -------
-        dict of numpy.ndarray
-            ``A``, ``B`` (and ``A_tilde``, ``B_tilde``, ``U_hat`` on the fast path).
+        DMDcModel
+            Its model (reduced coordinates on the fast path only).
         """
-        if not self.cfg.fast:
-            return self._robust(s, end)
         blk = self._blocks[s]
         if end not in blk.get("index", {}):
             blk.clear()
             blk.update(self._identify_block(s, end))
-        i = blk["index"][end]
-        return {k: blk[k][i] for k in self.runs.cur}
+        return blk["models"].model(blk["index"][end])
 
     def _identify_block(self, s: int, end: int) -> dict:
-        """The next ``chunk`` windows the policy can use, from ``end`` on."""
-        if self._wdmd[s] is None:
-            self._wdmd[s] = WindowedDMDc(self.data[s].T, self.inputs[s].T, self.cfg, self.dt)
-        ends = self.policy.ends(self.start, self.t_len)
-        if ends is None or end not in set(ends.tolist()):
-            ends = np.arange(end, self.t_len - 1)
-        ends = ends[ends >= end][: self.chunk]
-        res = self._wdmd[s].identify(ends)
-        out = {k: getattr(res, k) for k in KEYS_FULL + KEYS_REDUCED}
-        out["index"] = {int(e): i for i, e in enumerate(ends)}
-        return out
+        """The next ``chunk`` windows the policy can use, from ``end`` on (robust: ``end``).
 
-    def _robust(self, s: int, end: int) -> dict:
-        """A noise-robust model, window by window (cached for the runs of one record)."""
-        key = (s, end)
-        if key not in self._lru:
-            big_l = self.cfg.length
-            x = self.data[s, end - big_l + 1 : end + 1].T
-            u = self.inputs[s, end - big_l + 1 : end].T
+        A robust window is identified only when asked for (each costs a long-window fit, and
+        the threshold policy asks for few); ends only grow, so each window is fitted once.
+        """
+        if self._wdmd[s] is None:
             rd = None if self.r_diag is None else self.r_diag[s]
             sc = None if self.scale is None else self.scale[s]
-            self._lru[key], moved = fit_window(x, u, self.cfg, self.dt, r_diag=rd, scale=sc)
-            self.moved[s] += moved
-            while len(self._lru) > 2 * self.rows.size:
-                self._lru.popitem(last=False)
-        return self._lru[key]
+            self._wdmd[s] = WindowedDMDc(
+                self.data[s].T, self.inputs[s].T, self.cfg, self.dt, r_diag=rd, scale=sc
+            )
+        if self.cfg.fast:
+            ends = self.policy.ends(self.start, self.t_len)
+            if ends is None or end not in set(ends.tolist()):
+                ends = np.arange(end, self.t_len - 1)
+            ends = ends[ends >= end][: self.chunk]
+        else:
+            ends = np.array([end])
+        res = self._wdmd[s].identify(ends)
+        self.moved[s] += int(res.moved_eigs.sum())
+        return {"models": res, "index": {int(e): i for i, e in enumerate(ends)}}
 
     def model(self, k: int, refresh: np.ndarray, posterior: np.ndarray) -> ModelStep:  # noqa: ARG002
         """The model in force at step ``k`` (the window ending at k - 1 for refreshed runs).
@@ -331,17 +312,16 @@ class OnlineWindowedSource:
 
     def _identify(self, runs: np.ndarray) -> None:
         xw, uw = self.windows()
-        if self.cfg.fast:
-            res = identify_stack(xw[runs].transpose(0, 2, 1), uw[runs].transpose(0, 2, 1), self.cfg)
-            for j, i in enumerate(runs):
-                self.runs.set(i, {k: v[j] for k, v in res.items()})
-            return
-        for i in runs:
-            rd = None if self.r_diag is None else self.r_diag[i]
-            sc = None if self.scale is None else self.scale[i]
-            mods, moved = fit_window(xw[i].T, uw[i].T, self.cfg, self.dt, r_diag=rd, scale=sc)
-            self.moved[i] += moved
-            self.runs.set(i, mods)
+        res = identify_stack(
+            xw[runs].transpose(0, 2, 1),
+            uw[runs].transpose(0, 2, 1),
+            self.cfg,
+            self.dt,
+            r_diag=None if self.r_diag is None else self.r_diag[runs],
+            scale=None if self.scale is None else self.scale[runs],
+        )
+        self.moved[runs] += res.moved_eigs
+        self.runs.set(runs, res)
 
     def model(self, k: int, refresh: np.ndarray, posterior: np.ndarray) -> ModelStep:
         """The model in force at step ``k``, identified on the buffer ending at k - 1.
