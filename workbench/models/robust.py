@@ -238,20 +238,27 @@ def fit_robust(
     moved = 0
     if stabilize_rho is not None:
         a, moved = stabilize(a, float(stabilize_rho))
+    r = int(rank) if rank is not None and rank < n else n
+    return _model(a, b, method, r, ~keep, dt, moved)
+
+
+def _model(a, b, method: str, rank: int, dropped, dt: float, moved: int) -> DMDcModel:
+    """The robust fit as a DMDcModel, with the neutral fields of the module docstring."""
+    nothing = np.array([])
     return DMDcModel(
         A=a,
         B=b,
         A_tilde=None,
         B_tilde=None,
         U_hat=None,
-        rank=int(rank) if rank is not None and rank < n else n,
+        rank=rank,
         method=method,
         p=None,
         ridge=0.0,
-        dropped=~keep,
+        dropped=dropped,
         cond_omega=float("nan"),
-        sigma_omega=np.array([]),
-        sigma_xp=np.array([]),
+        sigma_omega=nothing,
+        sigma_xp=nothing.copy(),
         dt=dt,
         moved_eigs=moved,
     )

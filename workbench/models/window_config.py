@@ -69,11 +69,11 @@ class WindowConfig:
 
     Notes
     -----
-    ``ls`` and ``proctor`` without ``kinematic``/``stabilize`` use the batched fast path of
-    :class:`~workbench.models.windowed.WindowedDMDc`; the noise-robust methods (``bcls``,
-    ``iv``, ``tls``) are identified window by window with
-    :func:`workbench.models.robust.fit_robust`, typically on long windows refreshed every few
-    seconds.
+    :class:`~workbench.models.windowed.WindowedDMDc` identifies every method: ``ls`` and
+    ``proctor`` without ``kinematic``/``stabilize`` (``fast``) on the batched fast path, the
+    noise-robust methods (``bcls``, ``iv``, ``tls``, kinematic, stabilised) window by window
+    with :func:`workbench.models.robust.fit_robust`, typically on long windows refreshed every
+    few seconds.
     """
 
     length: int = 100
