@@ -214,3 +214,20 @@ def test_windowed_robust_identification_needs_its_extras():
     kin = WindowConfig(method="iv", length=400, rank=4, kinematic=True)
     with pytest.raises(ConfigError, match="needs the channel scales"):
         WindowedDMDc(x, u, kin, DT).identify(450)
+
+
+def test_the_streaming_estimator_refreshes_noise_robust_models():
+    # bcls needs the sensor noise and the kinematic rows the channel scales at every refresh
+    from workbench.data import load_sample, state_matrix
+    from workbench.data.schema import input_matrix
+    from workbench.live import Estimator
+
+    ds = load_sample("S5", history_s=20)
+    x, y, u = state_matrix(ds, "truth"), state_matrix(ds, "measurement"), input_matrix(ds)
+    wc = WindowConfig(
+        method="bcls", length=400, rank=16, refresh="every_n", every_n=100, kinematic=True
+    )
+    est = Estimator(noise_std=0.5 * np.nanstd(x, axis=0), window=wc)
+    x_hat = np.array([est.step(a, b)[0] for a, b in zip(y[:700], u[:700], strict=True)])
+    assert np.isnan(x_hat[:399]).all() and np.isfinite(x_hat[400:]).all()
+    assert est.source.moved.sum() == 0  # no stabilisation configured

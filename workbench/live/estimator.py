@@ -201,10 +201,17 @@ class Estimator:
         self._r_diag = (self.noise_std / self.scaler.std) ** 2
         self._u_prev = v[-1]
         big_l = self.window.length
+        sc = np.asarray(self.scaler.std, float)  # physical channel scales (kinematic rows)
         self.source = OnlineWindowedSource(
-            self.window, z[None], v[None, :-1], start=big_l, dt=self.dt
+            self.window,
+            z[None],
+            v[None, :-1],
+            start=big_l,
+            dt=self.dt,
+            r_diag=self._r_diag[None],
+            scale=sc[None],
         )
-        first = fit_window(z.T, v[:-1].T, self.window, self.dt, r_diag=self._r_diag)
+        first = fit_window(z.T, v[:-1].T, self.window, self.dt, r_diag=self._r_diag, scale=sc)
         noise = self._r_diag if self.q0_noise_correction else None
         q0 = project_psd(residual_q0(z.T, v[:-1].T, first.A, first.B, noise)[None], 1e-6)
         x0 = np.nan_to_num(self.scaler.transform(yw[-1]))
