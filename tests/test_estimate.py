@@ -281,6 +281,19 @@ def test_uncertainty_is_stored_and_the_measurement_band_covers_95_percent(s5):
         assert np.isnan(series.sel(estimator="kinematic_kf")).all()
 
 
+@pytest.mark.parametrize(("method", "kinematic"), [("bcls", False), ("iv", True)])
+def test_the_offline_protocol_takes_the_noise_robust_and_kinematic_methods(method, kinematic):
+    """Clean training data: bcls sees zero noise; the kinematic rows take the channel scales."""
+    window = WindowConfig(method=method, kinematic=kinematic, rank=16)
+    cfg = EstimationConfig(
+        window=window, protocol="offline", keep_series=False, physics=False, segment_s=10.0
+    )
+    ds = estimate("S5", cfg)
+    ratio = float(ds["ratio_to_measure"].sel(sample="S5", estimator="astkf"))
+    assert np.isfinite(ds["rmse"].sel(sample="S5", estimator=["kf", "astkf"])).all()
+    assert ratio < 1.0
+
+
 def test_the_offline_protocol_trains_before_the_stretch_and_runs_with_few_sensors():
     from workbench.data import load_sample
     from workbench.data.prepared import prepare

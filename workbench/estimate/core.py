@@ -361,15 +361,23 @@ def _model_source(batch: Batch, cfg: EstimationConfig) -> ModelSource:
 
 def _offline_model(batch: Batch, cfg: EstimationConfig) -> FixedModel:
     """One (A, B) per sample from its whole training stretch, for every run of the sample."""
-    models = [_offline_fit(x, u, cfg) for x, u in batch.train]
+    models = [
+        _offline_fit(x, u, cfg, p.std) for (x, u), p in zip(batch.train, batch.preps, strict=True)
+    ]
     a = np.stack([m.A for m in models])[batch.sample]
     return FixedModel(a, np.stack([m.B for m in models])[batch.sample])
 
 
-def _offline_fit(x: np.ndarray, u: np.ndarray, cfg: EstimationConfig) -> DMDcModel:
-    """The configured identification over one long window (T_train snapshots)."""
+def _offline_fit(x: np.ndarray, u: np.ndarray, cfg: EstimationConfig, std: np.ndarray) -> DMDcModel:
+    """The configured identification over one long window (T_train snapshots).
+
+    The training data are clean (the truth), so the noise-robust methods see zero sensor
+    noise; ``std`` (16,) are the channel scales of the kinematic structure.
+    """
     window = dataclasses.replace(cfg.window, length=x.shape[0])
-    return fit_window(x.T, u[:-1].T, window, DT)
+    n_x = x.shape[1]
+    scale = np.tile(std, n_x // len(STATES))
+    return fit_window(x.T, u[:-1].T, window, DT, r_diag=np.zeros(n_x), scale=scale)
 
 
 def _full_noise(r_diag: np.ndarray, batch: Batch) -> np.ndarray:
@@ -389,7 +397,7 @@ def _initial(batch: Batch, cfg: EstimationConfig, src) -> tuple:
         rn = _full_noise(p.r_diag, batch)
         if cfg.protocol == "offline":  # the fixed model and its residual on the training data
             x, u = batch.train[s][0].T, batch.train[s][1][:-1].T
-            first[s] = _offline_fit(batch.train[s][0], batch.train[s][1], cfg)
+            first[s] = _offline_fit(batch.train[s][0], batch.train[s][1], cfg, p.std)
         else:
             sc = np.tile(p.std, n_x // 16)
             first[s] = fit_window(x, u, cfg.window, DT, r_diag=rn, scale=sc)
