@@ -9,7 +9,7 @@ import pytest
 
 from workbench.data import SensorModel
 from workbench.errors import ConfigError
-from workbench.estimate import EstimationConfig, estimate
+from workbench.estimate import BaselineSettings, EstimationConfig, estimate
 from workbench.filters import PRESETS
 from workbench.metrics import error_share, overall_rmse, rmse
 from workbench.models.windowed import WindowConfig
@@ -82,7 +82,7 @@ def test_filters_beat_the_measurement_and_the_smoother_beats_the_filter(s5):
 
 def test_the_smoother_smooths_the_primary_and_the_variants_are_what_runs(s5):
     cfg = EstimationConfig(
-        primary="kf", filters=(PRESETS["kf"],), segment_s=10.0, physics=False, naive=False
+        primary="kf", filters=(PRESETS["kf"],), segment_s=10.0, baseline=BaselineSettings.none()
     )
     ds = estimate("S5", cfg)
     assert list(ds["estimator"].values) == ["measure", "dmd_prior", "kf", "kf_prior", "rts"]
@@ -190,7 +190,11 @@ def test_reduced_coordinates_at_full_rank_equal_full_coordinates(refresh, protoc
     # ones did 150-426 times over 40 s); 15 s segments: 600 steps are enough to show it
     window = WindowConfig(rank=16, refresh=refresh, every_n=40)
     cfg = EstimationConfig(
-        protocol=protocol, window=window, keep_series=False, physics=False, segment_s=15.0
+        protocol=protocol,
+        window=window,
+        keep_series=False,
+        baseline=BaselineSettings(physics=False),
+        segment_s=15.0,
     )
     full = estimate("S13", cfg)
     red = estimate("S13", dataclasses.replace(cfg, coordinates="reduced"))
@@ -226,7 +230,11 @@ def test_plain_dmd_withholds_the_inputs():
     from workbench.models.source import RefreshPolicy
     from workbench.models.windowed_source import WindowedSource
 
-    cfg = EstimationConfig(window=WindowConfig(control=False), keep_series=False, physics=False)
+    cfg = EstimationConfig(
+        window=WindowConfig(control=False),
+        keep_series=False,
+        baseline=BaselineSettings(physics=False),
+    )
     prep = prepare("S5", history_s=20.0)
     src = WindowedSource(
         prep.ys[None],
@@ -244,8 +252,12 @@ def test_plain_dmd_withholds_the_inputs():
 
 
 def test_delay_embedding_estimates_the_current_block():
-    base = EstimationConfig(keep_series=False, physics=False)
-    emb = EstimationConfig(window=WindowConfig(rank=8, delays=2), keep_series=False, physics=False)
+    base = EstimationConfig(keep_series=False, baseline=BaselineSettings(physics=False))
+    emb = EstimationConfig(
+        window=WindowConfig(rank=8, delays=2),
+        keep_series=False,
+        baseline=BaselineSettings(physics=False),
+    )
     a, b = estimate("S5", base), estimate("S5", emb)
     assert b.sizes["variable"] == 16
     r = float(b["ratio_to_measure"].sel(sample="S5", estimator="astkf"))
@@ -288,7 +300,12 @@ def test_the_offline_protocol_trains_before_the_stretch_and_runs_with_few_sensor
     from workbench.estimate.core import _training_stretch
 
     layout = ("PtfmSurge", "PtfmHeave", "PtfmPitch", "PtfmSway", "PtfmRoll", "PtfmYaw", "RotSpeed")
-    cfg = EstimationConfig(protocol="offline", keep_series=False, physics=False, segment_s=10.0)
+    cfg = EstimationConfig(
+        protocol="offline",
+        keep_series=False,
+        baseline=BaselineSettings(physics=False),
+        segment_s=10.0,
+    )
     ds = estimate("S5", cfg, sensors=SensorModel(layout=layout))
     assert ds.attrs["protocol"] == "offline" and "commissioning" in ds.attrs["protocol_note"]
     assert (ds["refresh_count"].sel(sample="S5", estimator=["kf", "astkf"]) == 0).all()

@@ -10,7 +10,7 @@ import pytest
 from workbench.data.prepared import prepare
 from workbench.data.sensors import Scaler
 from workbench.errors import DataError
-from workbench.estimate import EstimationConfig, estimate
+from workbench.estimate import BaselineSettings, EstimationConfig, estimate
 from workbench.filters import PRESETS
 from workbench.live import Estimator
 from workbench.models.windowed import WindowConfig
@@ -33,7 +33,7 @@ def test_streaming_equals_the_batch_path(refresh, name):
         filters=(PRESETS[name],),
         primary=name,
         smoother=False,
-        physics=False,
+        baseline=BaselineSettings(physics=False),
         segment_s=10.0,
         diagnostics=False,
     )

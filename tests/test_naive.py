@@ -10,7 +10,7 @@ import scipy.signal
 from workbench.baselines.naive import butterworth2, kinematic_kf, lowpass, random_walk_kf
 from workbench.data import SensorModel
 from workbench.errors import ConfigError
-from workbench.estimate import EstimationConfig, estimate
+from workbench.estimate import BaselineSettings, EstimationConfig, estimate
 
 DT = 0.025
 
@@ -96,7 +96,9 @@ def test_the_baselines_are_causal():
 
 
 def test_every_estimate_carries_the_naive_baselines():
-    cfg = EstimationConfig(keep_series=False, physics=False, segment_s=10.0)
+    cfg = EstimationConfig(
+        keep_series=False, baseline=BaselineSettings(physics=False), segment_s=10.0
+    )
     ds = estimate("S5", cfg)
     ratio = ds["ratio_to_measure"].sel(sample="S5")
     for name in ("kinematic_kf", "random_walk_kf", "lowpass"):
@@ -105,17 +107,22 @@ def test_every_estimate_carries_the_naive_baselines():
     assert float(ratio.sel(estimator="kinematic_kf")) < 0.5 * float(
         ratio.sel(estimator="random_walk_kf")
     )
-    off = estimate("S5", EstimationConfig(keep_series=False, physics=False, naive=False))
+    off = estimate("S5", EstimationConfig(keep_series=False, baseline=BaselineSettings.none()))
     assert "kinematic_kf" not in off["estimator"].values
-    with pytest.raises(ConfigError, match="naive_kinematic_q must be a positive number"):
-        EstimationConfig(naive_kinematic_q=0.0)
+    with pytest.raises(ConfigError, match="baseline.kinematic_q must be a positive number"):
+        BaselineSettings(kinematic_q=0.0)
 
 
 def test_the_kinematic_kf_estimates_unmeasured_rates_under_partial_sensing():
     layout = ("PtfmSurge", "PtfmHeave", "PtfmPitch", "TTDspFA", "RotSpeed")  # no rates
     ds = estimate(
         "S5",
-        EstimationConfig(protocol="truth", keep_series=False, physics=False, segment_s=10.0),
+        EstimationConfig(
+            protocol="truth",
+            keep_series=False,
+            baseline=BaselineSettings(physics=False),
+            segment_s=10.0,
+        ),
         sensors=SensorModel(layout=layout),
     )
     rmse = ds["rmse"].sel(sample="S5", estimator="kinematic_kf")

@@ -20,7 +20,7 @@ from workbench.data.simulate import SimulatorParams
 from workbench.data.simulate.linear import linearize, physics_inputs, with_drag
 from workbench.data.sources import simulator_model
 from workbench.errors import ConfigError
-from workbench.estimate import EstimationConfig, estimate
+from workbench.estimate import BaselineSettings, EstimationConfig, estimate
 from workbench.filters.steady import riccati_doubling, run_steady_state, steady_state_gain
 
 
@@ -84,7 +84,9 @@ def test_physics_kf_is_an_estimator_of_every_comparison():
     ds = estimate("S13", EstimationConfig(keep_series=False))
     assert "physics_kf" in ds["estimator"].values
     assert float(ds["ratio_to_measure"].sel(sample="S13", estimator="physics_kf")) < 0.3
-    off = estimate("S13", EstimationConfig(keep_series=False, physics=False))
+    off = estimate(
+        "S13", EstimationConfig(keep_series=False, baseline=BaselineSettings(physics=False))
+    )
     assert "physics_kf" not in off["estimator"].values
 
 

@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 from workbench.config import science_of
 from workbench.data import get_sample
 from workbench.errors import ConfigError, DataError
-from workbench.estimate import EstimationConfig, estimate
+from workbench.estimate import BaselineSettings, EstimationConfig, estimate
 from workbench.filters import PRESETS
 from workbench.rank_window import rank_window
 
@@ -37,14 +37,17 @@ def test_a_bad_window_sample_is_one_sentence(key, msg):
 
 
 def test_a_segment_longer_than_the_sample_is_refused():
-    cfg = EstimationConfig(segment_s=60.0, physics=False, naive=False)
+    cfg = EstimationConfig(segment_s=60.0, baseline=BaselineSettings.none())
     with pytest.raises(ConfigError, match="longer than the sample's window"):
         estimate("S1", cfg)
 
 
 def test_a_window_sample_runs_over_its_whole_span():
     cfg = EstimationConfig(
-        segment_s=12.0, physics=False, naive=False, smoother=False, filters=(PRESETS["astkf"],)
+        segment_s=12.0,
+        baseline=BaselineSettings.none(),
+        smoother=False,
+        filters=(PRESETS["astkf"],),
     )
     ds = estimate("DLC1@1600-1612", cfg)
     t = ds["time"].values[0]
@@ -65,8 +68,7 @@ def test_the_rank_study_varies_only_rank_and_seed():
             cfg,
             filters=(PRESETS["astkf"],),
             segment_s=6.0,
-            physics=False,
-            naive=False,
+            baseline=BaselineSettings.none(),
             smoother=False,
             diagnostics=False,
         ),

@@ -94,13 +94,16 @@ def test_tlsq_projection_equals_pydmds_compute_tlsq():
 
 
 def test_stabilisation_is_recorded_in_the_experiment():
-    from workbench.estimate import EstimationConfig, estimate
+    from workbench.estimate import BaselineSettings, EstimationConfig, estimate
 
     wc = WindowConfig(
         method="bcls", length=4000, rank=16, refresh="every_n", every_n=800, stabilize=0.999
     )
     ds = estimate(
-        "S1", EstimationConfig(window=wc, history_s=130, keep_series=False, physics=False)
+        "S1",
+        EstimationConfig(
+            window=wc, history_s=130, keep_series=False, baseline=BaselineSettings(physics=False)
+        ),
     )
     assert "stabilized_eigs" in ds and int(ds["stabilized_eigs"].sum()) >= 0
     assert '"stabilize": 0.999' in ds.attrs["settings"]

@@ -160,8 +160,7 @@ def _changes(ids, base: EstimationConfig, source, protocol: str) -> list[str]:
         filters=tuple(variants),
         primary="astkf",
         smoother=False,
-        physics=False,
-        naive=False,
+        baseline=dataclasses.replace(base.baseline, physics=False, naive=False),
     )
     ds = _run(ids, cfg, source)
     r = ds["ratio_to_measure"]

@@ -296,20 +296,17 @@ def _experiment(cfg: DictConfig) -> dict:
 
 
 def _baseline(cfg: DictConfig) -> dict:
-    """The physics-baseline fields of EstimationConfig from the ``baseline`` block."""
+    """EstimationConfig.baseline from the ``baseline`` block."""
+    from workbench.baselines.settings import BaselineSettings
+
     b = cfg.get("baseline")
     if b is None:
         return {}
+    bools = ("physics", "oracle", "naive")
     return {
-        "physics": num(cfg, "baseline.physics", bool),
-        "physics_oracle": num(cfg, "baseline.oracle", bool),
-        "physics_input_uncertainty": num(cfg, "baseline.input_uncertainty", float),
-        "physics_warmup_s": num(cfg, "baseline.warmup_s", float),
-        "physics_bias_std": num(cfg, "baseline.bias_std", float),
-        "naive": num(cfg, "baseline.naive", bool),
-        "naive_kinematic_q": num(cfg, "baseline.kinematic_q", float),
-        "naive_random_walk_q": num(cfg, "baseline.random_walk_q", float),
-        "naive_lowpass_hz": num(cfg, "baseline.lowpass_hz", float),
+        "baseline": BaselineSettings(
+            **{k: num(cfg, f"baseline.{k}", bool if k in bools else float) for k in b}
+        )
     }
 
 

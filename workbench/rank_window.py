@@ -21,6 +21,7 @@ import dataclasses
 import numpy as np
 import xarray as xr
 
+from workbench.baselines.settings import BaselineSettings
 from workbench.data.cases import get_sample
 from workbench.data.schema import DISPLACEMENTS
 from workbench.data.sensors import SensorModel
@@ -38,9 +39,7 @@ def _job_config(cfg, rank: int, seconds: float):
         window=dataclasses.replace(cfg.window, rank=rank),
         filters=tuple(f for f in cfg.filters if f.name == cfg.primary),
         segment_s=seconds,
-        physics=False,
-        physics_oracle=False,
-        naive=False,
+        baseline=BaselineSettings.none(),
         smoother=False,
         diagnostics=False,
         keep_series=True,

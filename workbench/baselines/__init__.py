@@ -5,6 +5,8 @@ own linearisation: causal by default (``physics_kf``), and the oracle variant wi
 inputs (``physics_oracle``). :mod:`workbench.baselines.inputs` — its causal input filters.
 :mod:`workbench.baselines.naive` — baselines with no turbine model at all: a constant-velocity
 (kinematic) KF per degree of freedom, a random-walk KF and a causal low-pass.
+:mod:`workbench.baselines.settings` — :class:`BaselineSettings`, which of them run and their
+parameters (the ``baseline`` config block).
 """
 
 from workbench.baselines.naive import (
@@ -22,9 +24,11 @@ from workbench.baselines.physics import (
     PhysicsSettings,
     physics_estimates,
 )
+from workbench.baselines.settings import BaselineSettings
 
 __all__ = [
     "NAIVE",
+    "BaselineSettings",
     "NaiveSettings",
     "kinematic_kf",
     "lowpass",

@@ -6,6 +6,7 @@
 (:mod:`.schema`) are its parts.
 """
 
+from workbench.baselines.settings import BaselineSettings
 from workbench.estimate.config import OPTIMISTIC, PROTOCOLS, EstimationConfig
 from workbench.estimate.core import estimate
 from workbench.estimate.scores import (
@@ -17,6 +18,7 @@ from workbench.estimate.scores import (
 )
 
 __all__ = [
+    "BaselineSettings",
     "GROUPS",
     "N_DISP",
     "OPTIMISTIC",

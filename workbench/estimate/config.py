@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, replace
 
-from workbench.baselines.naive import NaiveSettings
+from workbench.baselines.settings import BaselineSettings
 from workbench.data import DT
 from workbench.errors import ConfigError
 from workbench.filters import PRESETS, FilterSettings
@@ -28,8 +28,6 @@ from workbench.models.source import RefreshPolicy
 from workbench.models.windowed import WindowConfig
 
 PROTOCOLS = ("measurement", "estimate", "truth", "offline")
-#: The naive baselines' parameters (positive numbers).
-NAIVE_KNOBS = ("naive_kinematic_q", "naive_random_walk_q", "naive_lowpass_hz")
 PHYSICS = ("causal", "oracle", "none")
 OPTIMISTIC = "optimistic: identified on clean simulation states (the paper's apparent protocol)"
 
@@ -77,31 +75,9 @@ class EstimationConfig:
         R + A R A^T from the residual covariance that initialises Q (the residual of a noisy
         window is e = w + v_(k+1) - A v_k); eigenvalues floored at 1e-4 of the mean sensor
         noise variance.
-    physics : bool
-        Add ``physics_kf``: the causal physics-model KF on the built-in simulator's own
-        linearisation at the sample's operating point (:mod:`workbench.baselines.physics`;
-        inputs only up to each step), warmed up over ``physics_warmup_s`` before the segment;
-        on OpenFAST records the simulator's linearisation meets real data.
-    physics_oracle : bool
-        Add ``physics_oracle``: the same KF with inputs computed by FFT over the whole record
-        (a perfect wave preview: not causal, a bound rather than an estimator).
-    physics_input_uncertainty : float
-        Process noise of the physics KF: this fraction of each input's standard deviation,
-        propagated through B (wave excitation forces and rotor-effective wind).
-    physics_warmup_s : float
-        Seconds the physics KF runs before the analysis segment.
-    physics_bias_std : float
-        Per-step random-walk standard deviation (normalized units) of output-bias states that
-        absorb slow offsets between the linearisation and the record (0: none).
-    naive : bool
-        Add the naive baselines ``kinematic_kf``, ``random_walk_kf`` and ``lowpass``
-        (:mod:`workbench.baselines.naive`: no turbine model; one frozen parameter each,
-        ``naive_kinematic_q``, ``naive_random_walk_q``, ``naive_lowpass_hz``, chosen on
-        DLC1-DLC4 by ``tools/calibrate_baselines.py``).
-    naive_kinematic_q, naive_random_walk_q : float
-        Random-walk intensities (sigma^2 per second of the rate, resp. the channel).
-    naive_lowpass_hz : float
-        Cut-off of the causal Butterworth low-pass, Hz.
+    baseline : BaselineSettings
+        Which baselines run beside the filters (the physics-model KF, its oracle variant, the
+        naive baselines) and their frozen parameters (:mod:`workbench.baselines.settings`).
     q0_scale, r0_scale : float
         Multipliers of the initial process-noise covariance Q0 (the first model's residual
         covariance) and of the filter's R (the known sensor noise); 1 = the defaults. Tuning
@@ -128,16 +104,8 @@ class EstimationConfig:
     forecast_stride_s: float = 1.0
     keep_series: bool | tuple[str, ...] = True
     q0_noise_correction: bool = True
-    physics: bool = True
-    physics_oracle: bool = False
-    physics_input_uncertainty: float = 0.1
-    physics_warmup_s: float = 300.0
-    physics_bias_std: float = 0.005
+    baseline: BaselineSettings = field(default_factory=BaselineSettings)
     offline_train_s: float = 600.0
-    naive: bool = True
-    naive_kinematic_q: float = 1.0
-    naive_random_walk_q: float = 0.16
-    naive_lowpass_hz: float = 1.25
     coordinates: str = "full"
     q0_scale: float = 1.0
     r0_scale: float = 1.0
@@ -149,14 +117,10 @@ class EstimationConfig:
                 "a delay embedding (delays > 1) needs the ls or proctor W-DMD, got "
                 f"method={self.window.method!r} with kinematic={self.window.kinematic}."
             )
-        for name in ("q0_scale", "r0_scale", *NAIVE_KNOBS):
+        for name in ("q0_scale", "r0_scale"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and not isinstance(v, bool) and v > 0):
                 raise ConfigError(f"{name} must be a positive number, got {v!r}.")
-        if self.naive_lowpass_hz >= 0.5 / DT:
-            raise ConfigError(
-                f"the low-pass cut-off must be below {0.5 / DT:g} Hz, got {self.naive_lowpass_hz}."
-            )
         if self.coordinates not in ("full", "reduced"):
             raise ConfigError(f"coordinates must be 'full' or 'reduced', got {self.coordinates!r}.")
         if self.protocol not in PROTOCOLS:
@@ -204,15 +168,6 @@ class EstimationConfig:
     def to_dict(self) -> dict:
         """Plain nested dict (provenance)."""
         return asdict(self)
-
-    @property
-    def naive_settings(self) -> NaiveSettings:
-        """The naive baselines' frozen parameters."""
-        return NaiveSettings(
-            kinematic_q=self.naive_kinematic_q,
-            random_walk_q=self.naive_random_walk_q,
-            lowpass_hz=self.naive_lowpass_hz,
-        )
 
     @property
     def refresh(self) -> RefreshPolicy:

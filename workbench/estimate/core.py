@@ -215,7 +215,7 @@ def _physics_where_it_applies(cfg: EstimationConfig, ids: list[str], say) -> Est
     """
     from workbench.data.cases import RunCase, get_case
 
-    if not (cfg.physics or cfg.physics_oracle):
+    if not (cfg.baseline.physics or cfg.baseline.oracle):
         return cfg
     own = [s for s in ids if isinstance(get_case(get_sample(s).dlc), RunCase)]
     if not own:
@@ -224,7 +224,8 @@ def _physics_where_it_applies(cfg: EstimationConfig, ids: list[str], say) -> Est
         "physics baseline off: it models the paper's turbine under the paper's load cases, "
         f"and {len(own)} sample(s) come from your own runs"
     )
-    return dataclasses.replace(cfg, physics=False, physics_oracle=False)
+    off = dataclasses.replace(cfg.baseline, physics=False, oracle=False)
+    return dataclasses.replace(cfg, baseline=off)
 
 
 def prepare_batch(ids, cfg, source, sensors, say, physics=None) -> tuple[Batch, list]:
@@ -270,7 +271,7 @@ def prepare_batch(ids, cfg, source, sensors, say, physics=None) -> tuple[Batch, 
         if cfg.protocol == "offline":
             train.append(_training_stretch(full, p, cfg))
         cols = physics.columns(s, source, sensors, p, cfg, full)
-        if cfg.naive:
+        if cfg.baseline.naive:
             cols.update(naive_columns(p, sensors, cfg))
         phys.append(cols)
         del full  # only the stretch in use stays alive
@@ -493,7 +494,7 @@ def naive_columns(prep, sensors, cfg: EstimationConfig) -> dict[str, np.ndarray]
     sensors : SensorModel
         Which states are measured.
     cfg : EstimationConfig
-        The frozen parameters (``naive_*``).
+        The frozen parameters (``baseline.kinematic_q``, ...).
 
     Returns
     -------
@@ -502,7 +503,7 @@ def naive_columns(prep, sensors, cfg: EstimationConfig) -> dict[str, np.ndarray]
         as ``"<name>:var"``.
     """
     r = full_noise(prep.r_diag, np.array([s in sensors.measured for s in STATES]), fill=1.0)
-    est, var = naive_estimates(prep.ys, r, prep.mean, prep.std, DT, cfg.naive_settings)
+    est, var = naive_estimates(prep.ys, r, prep.mean, prep.std, DT, cfg.baseline.naive_settings)
     out = {k: v[prep.seg] for k, v in est.items()}
     out.update({f"{k}:var": v[prep.seg] for k, v in var.items()})
     return out

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from workbench.baselines import PhysicsBaseline, PhysicsSettings
+from workbench.baselines import PhysicsBaseline
 from workbench.data import BuiltinSource, get_case, get_sample
 
 #: Column name -> causal.
@@ -52,7 +52,7 @@ class PhysicsColumns:
         prep : Prepared
             The prepared sample (scaler, segment length).
         cfg : EstimationConfig
-            Physics settings (``physics``, ``physics_oracle``, ``physics_*``).
+            Physics settings (``baseline.physics``, ``baseline.oracle``, ...).
         full : xarray.Dataset
             The whole record (the warm-up lies before the segment).
 
@@ -63,25 +63,18 @@ class PhysicsColumns:
         """
         wanted = [
             c
-            for c, on in (("physics_kf", cfg.physics), ("physics_oracle", cfg.physics_oracle))
+            for c, on in (
+                ("physics_kf", cfg.baseline.physics),
+                ("physics_oracle", cfg.baseline.oracle),
+            )
             if on
         ]
         return {c: self._column(c, sample, source, sensors, prep, cfg, full) for c in wanted}
 
     def _column(self, name, sample, source, sensors, prep, cfg, full) -> np.ndarray:
         src = source if source is not None else BuiltinSource()
-        settings = PhysicsSettings(
-            input_uncertainty=cfg.physics_input_uncertainty,
-            warmup_s=cfg.physics_warmup_s,
-            bias_std=cfg.physics_bias_std,
-        )
         causal = COLUMNS[name]
-        if not causal:  # the earlier baseline, bit for bit
-            settings = PhysicsSettings.exact(
-                input_uncertainty=cfg.physics_input_uncertainty,
-                warmup_s=cfg.physics_warmup_s,
-                bias_std=cfg.physics_bias_std,
-            )
+        settings = cfg.baseline.physics_settings(causal)  # the oracle: the earlier baseline
         n_seg = int(prep.seg.sum())
         key = (sample, repr(src), repr(sensors), n_seg, settings, causal, prep.mean.tobytes())
         if key not in self._memo:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from workbench.baselines.settings import BaselineSettings
 from workbench.data import (
     DT,
     STATES,
@@ -115,8 +116,7 @@ def replay_config(
         filters=(settings,),
         primary=settings.name,
         smoother=False,
-        physics=False,
-        naive=False,
+        baseline=BaselineSettings.none(),
         history_s=history_s,
         segment_s=segment_s,
     )

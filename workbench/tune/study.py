@@ -86,8 +86,7 @@ def evaluate(cfg: DictConfig, samples: list[str], chunk: int, report=None) -> di
         est_cfg,
         filters=(prim,),
         smoother=False,
-        physics=False,
-        naive=False,
+        baseline=replace(est_cfg.baseline, physics=False, naive=False),
         keep_series=False,
         diagnostics=False,
     )
