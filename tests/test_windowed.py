@@ -155,7 +155,6 @@ def test_steady_wind_input_is_dropped_in_every_window():
         (dict(rank=6, length=6), "must be an integer larger than the rank"),
         (dict(method="qr"), "unknown identification method"),
         (dict(refresh="sometimes"), "unknown refresh policy"),
-        (dict(source="oracle"), "unknown identification source"),
     ],
 )
 def test_bad_window_settings(cfg, msg):

@@ -222,9 +222,6 @@ def estimation_config_from_cfg(cfg: DictConfig, samples: list[str] | None = None
         p=num(cfg, "model.p", int, optional=True),
         refresh=str(m.refresh),
         every_n=num(cfg, "model.every_n", int),
-        source="truth"
-        if str(cfg.protocol.identify_on) == "offline"
-        else str(cfg.protocol.identify_on),
         iv_lags=int(m.get("iv_lags", 2)),
         tlsq_rank=num(cfg, "model.tlsq_rank", int, optional=True),
         kinematic=bool(m.get("kinematic", False)),

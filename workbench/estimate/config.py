@@ -18,7 +18,7 @@ Protocols (what the windows are identified from):
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 
 from workbench.baselines.settings import BaselineSettings
 from workbench.data import DT
@@ -39,8 +39,7 @@ class EstimationConfig:
     Parameters
     ----------
     window : WindowConfig
-        W-DMD settings (length, rank, method, refresh policy, ...); its ``source`` is set from
-        ``protocol``.
+        W-DMD settings (length, rank, method, refresh policy, ...).
     filters : tuple of FilterSettings
         The filter variants that run, side by side (the comparison set; default: the four
         ablations with paper constants). Each has its estimate and its own prior column
@@ -49,7 +48,8 @@ class EstimationConfig:
         Name of the variant reported as "Kalman" (one of ``filters``); the RTS smoother and
         the forecast skill are the primary's.
     protocol : {"measurement", "estimate", "truth", "offline"}
-        Identification source (module docstring).
+        Identification source (module docstring): the one setting of what the windows are
+        built from (the W-DMD settings have none of their own).
     offline_train_s : float
         Seconds of clean record before the stretch that the ``offline`` protocol identifies its
         fixed model on.
@@ -134,9 +134,6 @@ class EstimationConfig:
             raise ConfigError(
                 f"the primary filter {self.primary!r} is not among the variants {names}."
             )
-        source = "truth" if self.protocol == "offline" else self.protocol  # clean training data
-        if self.window.source != source:
-            object.__setattr__(self, "window", replace(self.window, source=source))
         if self.protocol == "offline" and not self.offline_train_s > self.window.length * DT:
             raise ConfigError(
                 f"offline_train_s must be longer than one window ({self.window.length * DT:g} s), "

@@ -1,7 +1,10 @@
 """Settings of the windowed identification (W-DMD, method.md §5): :class:`WindowConfig`.
 
 Validated on construction (one :class:`~workbench.errors.ConfigError` naming the bad field);
-:mod:`workbench.models.windowed` identifies the windows with them.
+:mod:`workbench.models.windowed` identifies the windows with them. What the windows are built
+from (measurements, the filter's estimates, the clean states) is no setting of the windows: the
+experiment's protocol decides it (``EstimationConfig.protocol``, the config's
+``protocol.identify_on``: the one place it is set).
 """
 
 from __future__ import annotations
@@ -14,7 +17,6 @@ from workbench.errors import ConfigError
 from workbench.models.dmdc import METHODS
 
 REFRESH = ("every", "every_n", "threshold", "never")
-SOURCES = ("measurement", "estimate", "truth")
 
 
 @dataclass(frozen=True)
@@ -41,9 +43,6 @@ class WindowConfig:
         §4.1.3 DMDc).
     every_n : int
         Refresh interval for ``"every_n"``, steps.
-    source : {"measurement", "estimate", "truth"}
-        What the windows are built from (recorded with every result; ``truth`` is the paper's
-        optimistic protocol).
     const_tol : float
         Relative spread below which an input counts as constant in a window.
     iv_lags : int
@@ -84,7 +83,6 @@ class WindowConfig:
     p: int | None = None
     refresh: str = "every"
     every_n: int = 40
-    source: str = "measurement"
     const_tol: float = 1e-9
     iv_lags: int = 2
     tlsq_rank: int | None = None
@@ -120,11 +118,6 @@ class WindowConfig:
         if self.refresh not in REFRESH:
             raise ConfigError(
                 f"unknown refresh policy {self.refresh!r}; expected one of {', '.join(REFRESH)}."
-            )
-        if self.source not in SOURCES:
-            raise ConfigError(
-                f"unknown identification source {self.source!r}; expected one of "
-                f"{', '.join(SOURCES)}."
             )
         if (
             not isinstance(self.rank, int | np.integer)

@@ -55,13 +55,12 @@ from numpy.lib.stride_tricks import sliding_window_view
 from workbench.errors import ConfigError, DataError
 from workbench.models._checks import as_snapshots, check_dt, check_rank
 from workbench.models.dmdc import DMDcModel, check_inputs
-from workbench.models.window_config import REFRESH, SOURCES, WindowConfig
+from workbench.models.window_config import REFRESH, WindowConfig
 from workbench.models.window_solvers import identify_windows
 
 __all__ = [
     "BLAS_THREADS",
     "REFRESH",
-    "SOURCES",
     "WindowConfig",
     "WindowedDMDc",
     "WindowedModels",
