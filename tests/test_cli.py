@@ -184,5 +184,5 @@ def test_the_experiment_block_sets_the_estimation_fields_by_their_names(tmp_path
     assert est.diagnostics is False and est.q0_noise_correction is False
     from workbench.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="list of seconds"):
+    with pytest.raises(ConfigError, match="experiment.horizons_s must be a list of numbers"):
         estimation_config_from_cfg(bad)

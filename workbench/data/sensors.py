@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 import xarray as xr
@@ -66,7 +66,6 @@ class SensorModel:
     outlier_rate: float = 0.0
     outlier_sigma: float = 10.0
     seed: int | None = None
-    extra: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
         if self.units not in ("normalized", "physical"):

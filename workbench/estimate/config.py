@@ -151,6 +151,11 @@ class EstimationConfig:
                 f"calibration and horizon before the segment), got "
                 f"{self.history_s} s."
             )
+        if not self.horizons_s or min(self.horizons_s) <= 0:
+            raise ConfigError(
+                f"horizons_s must be one or more positive forecast horizons (s), got "
+                f"{self.horizons_s!r}."
+            )
         if not max(self.horizons_s) < self.segment_s:  # at most the sample's window: prepare()
             raise ConfigError(
                 f"segment_s must be longer than the longest forecast horizon "
