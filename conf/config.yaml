@@ -1,35 +1,26 @@
 # The default experiment of `python -m workbench`.
 # Config groups mirror the code: data (workbench.data.sources), case (the DLC matrix),
-# sensors (workbench.data.sensors), model (workbench.models.windowed), filter
-# (workbench.filters), protocol (workbench.estimate); sweep/ holds ready-made multiruns
-# (`python -m workbench +sweep=rank`).
+# sensors (workbench.data.SensorModel), model (workbench.models.windowed.WindowConfig), filter
+# (workbench.filters.FilterSettings), protocol (workbench.estimate); sweep/ holds ready-made
+# multiruns (`python -m workbench +sweep=rank`).
+# The keys are the dataclasses' field names and their defaults are written once, in the
+# dataclasses: `schema` (workbench.config.schema, composed before the groups) holds every key
+# with its default, and the group options keep only what differs. Two blocks come from the schema alone:
+#   baseline:    the physics and naive baselines (workbench.baselines.BaselineSettings: physics,
+#                oracle, input_uncertainty, warmup_s, bias_std, naive, kinematic_q,
+#                random_walk_q, lowpass_hz)
+#   experiment:  the rest of workbench.estimate.EstimationConfig under its field names
+#                (q0_noise_correction, horizons_s, forecast_stride_s, diagnostics)
+# `python -m workbench --cfg job` lists every key with its value.
 defaults:
-  - data: builtin
+  - data: builtin   # (no dataclass: read by workbench.config.source_from_cfg)
+  - schema          # every other group's keys with the dataclasses' defaults
   - case: default
   - sensors: default
   - model: wdmd
   - filter: astkf
   - protocol: measurement
   - _self_
-
-baseline:           # physics-model baselines beside the data-driven filters (workbench.baselines)
-  physics: true     # physics_kf: the simulator's linearisation, inputs filtered causally
-  oracle: false     # physics_oracle: the same with the whole record's inputs (not causal)
-  input_uncertainty: 0.1  # process noise: this fraction of each input's std, through B
-  warmup_s: 300.0   # seconds the physics KF runs before the segment
-  bias_std: 0.005   # random-walk std of the output biases per step (normalized units)
-  # naive baselines, no turbine model (workbench.baselines.naive); each parameter chosen once
-  # on DLC1-DLC4 of the OpenFAST records and frozen (tools/calibrate_baselines.py)
-  naive: true       # kinematic_kf, random_walk_kf, lowpass beside every estimate
-  kinematic_q: 1.0  # constant-velocity KF: rate random walk, sigma_v^2 per s (flat 0.2-100)
-  random_walk_q: 0.16  # random-walk KF: sigma^2 per s
-  lowpass_hz: 1.25  # 2nd-order Butterworth cut-off, Hz
-
-experiment:       # the rest of workbench.estimate.EstimationConfig, keyed by its field names
-  q0_noise_correction: true   # remove the sensor-noise part R + A R A^T from Q0 (noisy windows)
-  horizons_s: [1.0, 2.0, 3.0, 4.0, 5.0]   # forecast-skill horizons, s
-  forecast_stride_s: 1.0      # spacing of the forecast start points in the segment, s
-  diagnostics: true           # heave frequency check and forecast skill (false: RMSE only)
 
 job: estimate     # estimate (the filters over case.samples) | analysis (the paper's single-window
                   # analyses of DLC1/DLC2 for the report: workbench.analysis; +point=figures)

@@ -5,6 +5,7 @@
 #   python -m workbench.tune -m worker=range(2) study.storage=journal hydra/launcher=joblib
 defaults:
   - data: builtin
+  - schema            # the other groups' keys with the dataclasses' defaults (conf/config.yaml)
   - case: default     # only history_s and segment_s are used; the study picks the samples
   - sensors: default
   - model: wdmd

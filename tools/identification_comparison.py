@@ -16,11 +16,12 @@ import argparse
 import time
 
 import numpy as np
-from omegaconf import OmegaConf
+from hydra import compose, initialize_config_dir
 from rich.console import Console
 from rich.table import Table
 
-from workbench.__main__ import _conf_dir
+from workbench.config import conf_dir as _conf_dir
+from workbench.config import estimation_config_from_cfg
 from workbench.data import (
     Scaler,
     generate_records,
@@ -39,19 +40,10 @@ FILTERS = ("sage_husa", "astkf", "kf")
 
 
 def window_config(name: str) -> tuple[WindowConfig, float]:
-    m = OmegaConf.load(f"{_conf_dir()}/model/{name}.yaml")
-    wc = WindowConfig(
-        length=int(m.window),
-        rank=int(m.rank),
-        method=str(m.method),
-        refresh=str(m.refresh),
-        every_n=int(m.every_n),
-        iv_lags=int(m.iv_lags),
-        tlsq_rank=None if m.tlsq_rank is None else int(m.tlsq_rank),
-        kinematic=bool(m.kinematic),
-        stabilize=None if m.stabilize is None else float(m.stabilize),
-    )
-    return wc, max(20.0, float(m.min_history_s))
+    """The W-DMD settings of a model option and the record it needs before the segment."""
+    with initialize_config_dir(_conf_dir(), version_base=None):
+        cfg = compose("config", overrides=[f"model={name}"])
+    return estimation_config_from_cfg(cfg).window, max(20.0, float(cfg.model.min_history_s))
 
 
 def refresh_cost(wc: WindowConfig) -> float:

@@ -1,6 +1,3 @@
 # The four 40 s segments (A-D) of one load case: `case=dlc case.samples=DLC5`.
-defaults:
-  - default
-  - _self_
 name: dlc
 samples: DLC2

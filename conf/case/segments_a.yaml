@@ -1,6 +1,3 @@
 # Segment A of every DLC (8 samples): the sensitivity points of the paper sweep (conf/point/).
-defaults:
-  - default
-  - _self_
 name: segments_A
 samples: "segments:A"

@@ -1,7 +1,4 @@
-# The adaptive preset: the constants of astkf.yaml (the paper's), with adaptive as the primary
-# filter (the one reported as "Kalman", smoothed by RTS).
-defaults:
-  - astkf
-  - _self_
+# The adaptive preset: the paper's constants (the defaults, see astkf.yaml), with adaptive as
+# the primary filter (the one reported as "Kalman", smoothed by RTS), beside the plain KF.
 primary: adaptive
 variants: [kf, adaptive]

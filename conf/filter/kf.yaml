@@ -1,7 +1,3 @@
-# The kf preset: the constants of astkf.yaml (the paper's), with kf as the primary
-# filter (the one reported as "Kalman", smoothed by RTS).
-defaults:
-  - astkf
-  - _self_
+# The kf preset: the paper's constants (the defaults, see astkf.yaml), with kf as the
+# primary filter (the one reported as "Kalman", smoothed by RTS) beside the other three.
 primary: kf
-variants: [kf, stf, sage_husa, astkf]

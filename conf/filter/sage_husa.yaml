@@ -1,7 +1,3 @@
-# The sage_husa preset: the constants of astkf.yaml (the paper's), with sage_husa as the primary
-# filter (the one reported as "Kalman", smoothed by RTS).
-defaults:
-  - astkf
-  - _self_
+# The sage_husa preset: the paper's constants (the defaults, see astkf.yaml), with sage_husa as the
+# primary filter (the one reported as "Kalman", smoothed by RTS) beside the other three.
 primary: sage_husa
-variants: [kf, stf, sage_husa, astkf]

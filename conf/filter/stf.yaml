@@ -1,7 +1,3 @@
-# The stf preset: the constants of astkf.yaml (the paper's), with stf as the primary
-# filter (the one reported as "Kalman", smoothed by RTS).
-defaults:
-  - astkf
-  - _self_
+# The stf preset: the paper's constants (the defaults, see astkf.yaml), with stf as the
+# primary filter (the one reported as "Kalman", smoothed by RTS) beside the other three.
 primary: stf
-variants: [kf, stf, sage_husa, astkf]

@@ -3,17 +3,5 @@
 # section 4.1.3, which it shows failing under stochastic wind and waves (claim C7).
 name: dmdc
 window: 600
-step: 1
-rank: 6
-method: ls
-ridge: 0.0
-p: null
 refresh: never
-every_n: 40
-iv_lags: 2
-tlsq_rank: null
-kinematic: false
-stabilize: null
-input_lags: [0]
-control: true
 min_history_s: 20

@@ -1,10 +1,5 @@
-# Gaussian sensor noise on every state (H = I), sigma = 0.5 in normalized units (the paper's).
-noise: 0.5
-units: normalized        # or physical (then give physical_sigma per state)
-physical_sigma: null
-layout: null             # list of measured states; null = all 16
-dropout_rate: 0.0
-dropout_mean_s: 1.0
-outlier_rate: 0.0
-outlier_sigma: 10.0
-seed: null               # null = 10000 + sample number
+# Gaussian sensor noise on every state (H = I), sigma = 0.5 in normalized units (the paper's):
+# the defaults of workbench.data.SensorModel, whose fields are this group's keys - noise, units
+# (normalized, or physical with physical_sigma per state), layout (the measured states; null =
+# all 16), dropout_rate, dropout_mean_s, outlier_rate, outlier_sigma, seed (null = 10000 +
+# sample number).

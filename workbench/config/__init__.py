@@ -51,6 +51,8 @@ from workbench.config.schema import (
     schema,
 )
 
+register_schema()
+
 __all__ = [
     "EDGE_KEYS",
     "ESTIMATION_KEYS",

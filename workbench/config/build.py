@@ -12,7 +12,14 @@ import typing
 
 from omegaconf import DictConfig, OmegaConf
 
-from workbench.config.convert import check_keys, convert, from_node, init_fields, node_values
+from workbench.config.convert import (
+    check_keys,
+    convert,
+    from_node,
+    init_fields,
+    node_values,
+    value_at,
+)
 from workbench.config.schema import EDGE_KEYS, ESTIMATION_KEYS, PRESET_FIELDS
 from workbench.errors import ConfigError
 
@@ -151,17 +158,16 @@ def estimation_config_from_cfg(cfg: DictConfig, samples: list[str] | None = None
             check_keys(cfg[group], group, [*EDGE_KEYS.get(group, ()), *_keys_in(group)])
     values: dict = {}
     for name, path in ESTIMATION_KEYS.items():
-        node = OmegaConf.select(cfg, path, default=_ABSENT)
+        node = value_at(cfg, path, _ABSENT)
         if name in ("filters", "keep_series") or node is _ABSENT:
             continue
         if name == "window":
-            rename = {"window": "length"}  # interim: model.window is WindowConfig.length
-            node = {rename.get(k, k): v for k, v in node.items()}  # interim: model.window
+            node = _window_node(node)  # interim
             values[name] = from_node(WindowConfig, node, path, others=EDGE_KEYS[path])
         else:
             values[name] = convert(node, hints[name], path)
     values["filters"] = _variants(cfg, values.get("primary", default.primary), default)
-    least = OmegaConf.select(cfg, "model.min_history_s", default=None)
+    least = value_at(cfg, "model.min_history_s")
     if least is not None:  # the record the model needs before the segment
         history = values.get("history_s", default.history_s)
         values["history_s"] = max(history, convert(least, float, "model.min_history_s"))
@@ -182,7 +188,7 @@ def _variants(cfg: DictConfig, primary: str, default) -> tuple:
     from workbench.filters import FilterSettings
     from workbench.filters.settings import preset
 
-    listed = OmegaConf.select(cfg, "filter.variants", default=None)
+    listed = value_at(cfg, "filter.variants")
     if listed is None:
         names = [f.name for f in default.filters]
     else:
@@ -194,3 +200,10 @@ def _variants(cfg: DictConfig, primary: str, default) -> tuple:
         FilterSettings, cfg.get("filter"), "filter", fields=shared, others=_keys_in("filter")
     )
     return tuple(preset(name, **constants) for name in names)
+
+
+def _window_node(node):  # interim
+    """The model group with model.window as WindowConfig's field length."""  # interim
+    plain = OmegaConf.to_container(node, resolve=True)  # interim
+    renamed = {("length" if k == "window" else k): v for k, v in plain.items()}  # interim
+    return OmegaConf.create(renamed)  # interim

@@ -198,7 +198,43 @@ def node_values(
     hints = typing.get_type_hints(cls)
     names = list(fields) if fields is not None else init_fields(cls)
     check_keys(node, where, [*names, *others])
-    return {k: convert(node[k], hints[k], f"{where}.{k}") for k in names if k in node}
+    keys = list(node.keys())  # (``k in node`` is False for a value of ???)
+    return {k: convert(_get(node, k, where), hints[k], f"{where}.{k}") for k in names if k in keys}
+
+
+def value_at(cfg: DictConfig, path: str, default: object = None) -> object:
+    """The config value at a dotted ``path``, or ``default`` where there is none.
+
+    Parameters
+    ----------
+    cfg : DictConfig
+        The composed configuration.
+    path : str
+        Dotted key (``protocol.identify_on``).
+    default : object
+        Returned when a group on the way or the key itself is absent.
+
+    Returns
+    -------
+    object
+
+    Raises
+    ------
+    ConfigError
+        The key is there but has no value (``???``).
+    """
+    parent_path, _, key = path.rpartition(".")
+    parent = OmegaConf.select(cfg, parent_path, default=None) if parent_path else cfg
+    if not isinstance(parent, DictConfig) or key not in parent.keys():
+        return default
+    return _get(parent, key, parent_path)
+
+
+def _get(node: DictConfig | dict, key: str, where: str) -> object:
+    full = f"{where}.{key}" if where else key
+    if isinstance(node, DictConfig) and OmegaConf.is_missing(node, key):
+        raise ConfigError(f"{full} has no value (???); set it: {full}=<value>.")
+    return node[key]
 
 
 def check_keys(node: object, where: str, known: Iterable[str]) -> None:

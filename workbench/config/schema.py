@@ -69,20 +69,9 @@ EDGE_KEYS: dict[str, dict[str, object]] = {
 }
 
 
-def _plain(value: object) -> object:
-    """A default as a config value (tuples as lists, dataclasses as mappings)."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, tuple | list):
-        return [_plain(v) for v in value]
-    return value
-
-
-def _put(tree: dict, path: str, value: object) -> None:
-    *parents, key = path.split(".")
-    for p in parents:
-        tree = tree.setdefault(p, {})
-    tree[key] = value
+#: The schema's groups, in the order of conf/config.yaml's defaults (how ``--cfg job`` lists
+#: them).
+GROUPS = ("case", "sensors", "model", "filter", "protocol", "baseline", "experiment")
 
 
 def schema() -> dict:
@@ -91,8 +80,8 @@ def schema() -> dict:
     Returns
     -------
     dict
-        ``{"model": {...}, "filter": {...}, "protocol": {...}, "case": {...},
-        "sensors": {...}, "baseline": {...}, "experiment": {...}}``: the fields' defaults as
+        ``{"case": {...}, "sensors": {...}, "model": {...}, "filter": {...},
+        "protocol": {...}, "baseline": {...}, "experiment": {...}}``: the fields' defaults as
         plain config values, the edge keys' from :data:`EDGE_KEYS` (``???``: each option sets
         them).
     """
@@ -112,12 +101,11 @@ def schema() -> dict:
             tree["filter"].update({k: _plain(getattr(fs, k)) for k in shared})
         elif dataclasses.is_dataclass(value):
             tree.setdefault(path, {}).update(_plain(value))  # type: ignore[arg-type]
-            if path == "model":  # interim: model.window is WindowConfig.length
-                tree[path]["window"] = tree[path].pop("length")  # interim: model.window
         else:
             _put(tree, path, _plain(value))
+    tree["model"] = _as_keys(tree["model"])  # interim
     tree["sensors"] = _plain(SensorModel())
-    return tree
+    return {g: _labels_first(tree[g]) for g in GROUPS}
 
 
 def register_schema() -> None:
@@ -129,3 +117,33 @@ def register_schema() -> None:
     from hydra.core.config_store import ConfigStore
 
     ConfigStore.instance().store(name="schema", node=schema())
+
+
+def _plain(value: object) -> object:
+    """A default as a config value (tuples as lists, dataclasses as mappings)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _put(tree: dict, path: str, value: object) -> None:
+    *parents, key = path.split(".")
+    for p in parents:
+        tree = tree.setdefault(p, {})
+    tree[key] = value
+
+
+def _labels_first(group: dict) -> dict:
+    """The option's label and selection keys first, the fields, then the other edge keys."""
+    edge = {k for keys in EDGE_KEYS.values() for k in keys}
+    first = {k: group[k] for k in ("name", "samples") if k in group}
+    last = {k: v for k, v in group.items() if k in edge and k not in first}
+    fields = {k: v for k, v in group.items() if k not in first and k not in last}
+    return {**first, **fields, **last}
+
+
+def _as_keys(group: dict) -> dict:  # interim
+    """The model group with WindowConfig.length under its key ``window``."""  # interim
+    return {("window" if k == "length" else k): v for k, v in group.items()}  # interim
