@@ -68,6 +68,9 @@ def test_truth_protocol_is_labelled_optimistic(tmp_path):
         (["data=openfast", "data.dir=/nonexistent/folder"], "does not exist"),
         (["sensors.noise=-1"], "sensor noise must be a non-negative number"),
         (["sensors.layout=[PtfmHeve]"], "unknown state 'PtfmHeve'"),
+        (["model.rank=six"], "model.rank must be an integer, got 'six'."),
+        (["+baseline.oracel=true"], "unknown setting baseline.oracel (did you mean 'oracle'?)"),
+        (["protocol.identify_on=???"], "protocol.identify_on has no value (???)"),
     ],
 )
 def test_bad_input_exits_2_with_one_sentence(tmp_path, args, msg):
