@@ -47,8 +47,7 @@ DATACLASS_GROUPS = {
     "baseline": BaselineSettings,
     "filter": FilterSettings,
 }
-#: Config key of a field where the two differ (until the field takes the config's word).
-KEY_OF = {("model", "length"): "window"}  # interim
+KEY_OF = {("model", "length"): "window"}  # interim: the config key of a renamed field
 
 
 def composed(overrides=(), name="config"):
@@ -60,7 +59,8 @@ def _fields(group: str) -> list[str]:
     names = [f.name for f in dataclasses.fields(DATACLASS_GROUPS[group]) if f.init]
     if group == "filter":
         names = [n for n in names if n not in PRESET_FIELDS]
-    return [KEY_OF.get((group, n), n) for n in names]
+    names = [KEY_OF.get((group, n), n) for n in names]  # interim
+    return names
 
 
 def _default(cls, name: str):
@@ -76,8 +76,9 @@ def test_the_stored_schema_holds_the_dataclasses_defaults():
         for name in [f.name for f in dataclasses.fields(cls) if f.init]:
             if group == "filter" and name in PRESET_FIELDS:
                 continue
-            key = KEY_OF.get((group, name), name)
-            assert stored[group][key] == _default(cls, name), f"{group}.{key}"
+            default = _default(cls, name)
+            name = KEY_OF.get((group, name), name)  # interim
+            assert stored[group][name] == default, f"{group}.{name}"
     for name, path in ESTIMATION_KEYS.items():
         group, _, key = path.partition(".")
         if key and name != "filters":
