@@ -68,6 +68,9 @@ def test_truth_protocol_is_labelled_optimistic(tmp_path):
         (["data=openfast", "data.dir=/nonexistent/folder"], "does not exist"),
         (["sensors.noise=-1"], "sensor noise must be a non-negative number"),
         (["sensors.layout=[PtfmHeve]"], "unknown state 'PtfmHeve'"),
+        (["model.rank=six"], "model.rank must be an integer, got 'six'."),
+        (["+baseline.oracel=true"], "unknown setting baseline.oracel (did you mean 'oracle'?)"),
+        (["protocol.identify_on=???"], "protocol.identify_on has no value (???)"),
     ],
 )
 def test_bad_input_exits_2_with_one_sentence(tmp_path, args, msg):
@@ -184,5 +187,5 @@ def test_the_experiment_block_sets_the_estimation_fields_by_their_names(tmp_path
     assert est.diagnostics is False and est.q0_noise_correction is False
     from workbench.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="list of seconds"):
+    with pytest.raises(ConfigError, match="experiment.horizons_s must be a list of numbers"):
         estimation_config_from_cfg(bad)
