@@ -99,7 +99,7 @@ def _cell(threads: int | None, x: np.ndarray, u: np.ndarray, windows: int) -> di
     a = np.random.default_rng(1).standard_normal(_SVD_SHAPE)
     res = {"SVD 16x1599 before the W-DMD, ms": _svd_ms(a)}
     for length, workers in ((400, 1), (100, None), (400, None)):
-        cfg = WindowConfig(length=length, rank=6, method="proctor")
+        cfg = WindowConfig(window=length, rank=6, method="proctor")
         w = WindowedDMDc(x, u, cfg, 0.025, workers)
         key = f"identify L={length}, {w.workers} worker(s), us/window"
         res[key] = _identify_us(w, w.ends()[:windows])

@@ -104,7 +104,7 @@ def main() -> None:
         runs: dict[str, list] = {}
         contenders = {}
         for refresh in ("every", "threshold"):
-            window = WindowConfig(length=100, rank=6, refresh=refresh)
+            window = WindowConfig(window=100, rank=6, refresh=refresh)
             stretch = load_stretch("S5", window, preset("astkf"))
             for name in ("astkf", "kf"):
                 key = f"{name}/{refresh}"

@@ -135,7 +135,7 @@ def main() -> None:
         uin = input_matrix(ds)
         x = Scaler.fit(y).transform(y).T
         u = Scaler.fit(uin).transform(uin).T
-        cfg = WindowConfig(length=args.length, rank=args.rank, method="proctor")
+        cfg = WindowConfig(window=args.length, rank=args.rank, method="proctor")
         w = WindowedDMDc(x, u, cfg, 0.025, workers=args.workers)
         w1 = WindowedDMDc(x, u, cfg, 0.025, workers=1)
         ends = w.ends()[:windows]

@@ -47,7 +47,6 @@ DATACLASS_GROUPS = {
     "baseline": BaselineSettings,
     "filter": FilterSettings,
 }
-KEY_OF = {("model", "length"): "window"}  # interim: the config key of a renamed field
 
 
 def composed(overrides=(), name="config"):
@@ -59,7 +58,6 @@ def _fields(group: str) -> list[str]:
     names = [f.name for f in dataclasses.fields(DATACLASS_GROUPS[group]) if f.init]
     if group == "filter":
         names = [n for n in names if n not in PRESET_FIELDS]
-    names = [KEY_OF.get((group, n), n) for n in names]  # interim
     return names
 
 
@@ -77,7 +75,6 @@ def test_the_stored_schema_holds_the_dataclasses_defaults():
             if group == "filter" and name in PRESET_FIELDS:
                 continue
             default = _default(cls, name)
-            name = KEY_OF.get((group, name), name)  # interim
             assert stored[group][name] == default, f"{group}.{name}"
     for name, path in ESTIMATION_KEYS.items():
         group, _, key = path.partition(".")
@@ -205,7 +202,7 @@ def test_every_estimation_field_is_set_from_its_key():
         f.name for f in dataclasses.fields(est) if getattr(est, f.name) != getattr(default, f.name)
     }
     assert changed == set(ESTIMATION_KEYS)  # every field moved by its key, and only by it
-    assert est.window.rank == 8 and est.baseline.oracle and est.keep_series is False
+    assert est.model.rank == 8 and est.baseline.oracle and est.keep_series is False
     assert [f.name for f in est.filters] == ["kf", "stf"] and est.protocol == "truth"
 
 

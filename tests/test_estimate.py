@@ -118,7 +118,7 @@ def test_protocols_are_recorded_and_truth_is_labelled_optimistic():
 
 
 def test_threshold_refresh_refreshes_less_than_every_step():
-    cfg = EstimationConfig(window=WindowConfig(refresh="threshold"), keep_series=False)
+    cfg = EstimationConfig(model=WindowConfig(refresh="threshold"), keep_series=False)
     ds = estimate("S5", cfg)
     n = ds["refresh_count"].sel(sample="S5", estimator="astkf").item()
     assert 0 < n < 1600
@@ -191,7 +191,7 @@ def test_reduced_coordinates_at_full_rank_equal_full_coordinates(refresh, protoc
     window = WindowConfig(rank=16, refresh=refresh, every_n=40)
     cfg = EstimationConfig(
         protocol=protocol,
-        window=window,
+        model=window,
         keep_series=False,
         baseline=BaselineSettings(physics=False),
         segment_s=15.0,
@@ -215,7 +215,7 @@ def test_reduced_coordinates_at_rank_6_run_and_stay_in_the_subspace():
 
 def test_fixed_model_never_refreshes_and_fails_under_stochastic_conditions(s5):
     cfg = EstimationConfig(
-        window=WindowConfig(length=600, refresh="never"), history_s=20.0, keep_series=False
+        model=WindowConfig(window=600, refresh="never"), history_s=20.0, keep_series=False
     )
     ds = estimate("S5", cfg)
     assert (ds["refresh_count"].sel(sample="S5").sel(estimator=["kf", "astkf"]) == 0).all()
@@ -231,7 +231,7 @@ def test_plain_dmd_withholds_the_inputs():
     from workbench.models.windowed_source import WindowedSource
 
     cfg = EstimationConfig(
-        window=WindowConfig(control=False),
+        model=WindowConfig(control=False),
         keep_series=False,
         baseline=BaselineSettings(physics=False),
     )
@@ -239,7 +239,7 @@ def test_plain_dmd_withholds_the_inputs():
     src = WindowedSource(
         prep.ys[None],
         np.zeros_like(prep.us)[None],  # what estimate() gives the source for control=False
-        cfg.window,
+        cfg.model,
         RefreshPolicy(),
         rows=np.zeros(4, int),
         start=100,
@@ -254,7 +254,7 @@ def test_plain_dmd_withholds_the_inputs():
 def test_delay_embedding_estimates_the_current_block():
     base = EstimationConfig(keep_series=False, baseline=BaselineSettings(physics=False))
     emb = EstimationConfig(
-        window=WindowConfig(rank=8, delays=2),
+        model=WindowConfig(rank=8, delays=2),
         keep_series=False,
         baseline=BaselineSettings(physics=False),
     )
@@ -263,7 +263,7 @@ def test_delay_embedding_estimates_the_current_block():
     r = float(b["ratio_to_measure"].sel(sample="S5", estimator="astkf"))
     assert 0 < r < 0.6 and np.isfinite(b["forecast_error"]).all()
     with pytest.raises(ConfigError, match="delay embedding"):
-        EstimationConfig(window=WindowConfig(method="iv", rank=16, length=2000, delays=2))
+        EstimationConfig(model=WindowConfig(method="iv", rank=16, window=2000, delays=2))
     assert a.attrs["settings"] != b.attrs["settings"]
 
 
@@ -298,7 +298,7 @@ def test_the_offline_protocol_takes_the_noise_robust_and_kinematic_methods(metho
     """Clean training data: bcls sees zero noise; the kinematic rows take the channel scales."""
     window = WindowConfig(method=method, kinematic=kinematic, rank=16)
     cfg = EstimationConfig(
-        window=window,
+        model=window,
         protocol="offline",
         keep_series=False,
         baseline=BaselineSettings(physics=False),

@@ -29,7 +29,7 @@ def stream(est: Estimator, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np
 def test_streaming_equals_the_batch_path(refresh, name):
     window = WindowConfig(refresh=refresh)
     cfg = EstimationConfig(
-        window=window,
+        model=window,
         filters=(PRESETS[name],),
         primary=name,
         smoother=False,
@@ -52,7 +52,7 @@ def test_streaming_equals_the_batch_path(refresh, name):
     np.testing.assert_allclose(x[p.seg], ref, rtol=1e-10, atol=1e-10)
     prior = ds["estimate"].sel(sample="S5", estimator=f"{name}_prior").values
     np.testing.assert_allclose(est.info.x_prior, prior[-1], rtol=1e-10, atol=1e-10)
-    assert np.isnan(x[: window.length - 1]).all() and np.isfinite(x[window.length - 1 :]).all()
+    assert np.isnan(x[: window.window - 1]).all() and np.isfinite(x[window.window - 1 :]).all()
     assert np.all(std[p.seg] > 0) and np.all(std[p.seg] < 1.0)  # below the prior P0 = 1
     if refresh == "threshold":
         assert 0 < int(ds["refresh_count"].sel(sample="S5", estimator=name)) < p.seg.sum()

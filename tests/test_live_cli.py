@@ -146,7 +146,7 @@ class FakeClock:
 
 @pytest.mark.parametrize("cost,overruns", [(0.005, 0), (0.02, 150)])
 def test_realtime_pacing_sleeps_to_the_record_rate_and_counts_overruns(cost, overruns):
-    window, settings = WindowConfig(length=20, rank=4), preset("kf")
+    window, settings = WindowConfig(window=20, rank=4), preset("kf")
     st = load_stretch("S5", window, settings, t0=1700.0, t1=1700.0 + 150 * 0.025)
     clock = FakeClock(cost)  # two readings per step: 2 cost per step against 25 ms
     stats = replay(

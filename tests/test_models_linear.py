@@ -68,8 +68,8 @@ def _old_modal_predict(res, steps):
 def _identifications():
     _, _, x, u = system(noise=0.05)
     r = np.full(4, 0.05**2)
-    robust = WindowConfig(method="bcls", length=300, rank=4, stabilize=0.99)
-    w = WindowedDMDc(x, u, WindowConfig(length=100, rank=3), DT)
+    robust = WindowConfig(method="bcls", window=300, rank=4, stabilize=0.99)
+    w = WindowedDMDc(x, u, WindowConfig(window=100, rank=3), DT)
     return {
         "fit_dmd": lambda: fit_dmd(x, DT, rank=4),
         "fit_hankel_dmd": lambda: fit_hankel_dmd(x, DT, d=2, rank=6),
@@ -167,7 +167,7 @@ def test_predict_and_residuals_refuse_wrong_shapes_in_one_sentence():
 def test_windowed_robust_identification_equals_fit_robust_on_each_window(settings):
     _, _, x, u = system(noise=0.1, steps=900, seed=7)
     r, scale = np.full(4, 0.01), np.array([1.0, 2.0, 0.5, 0.3])
-    cfg = WindowConfig(**{"length": 400, "rank": 4, **settings})
+    cfg = WindowConfig(**{"window": 400, "rank": 4, **settings})
     ends = np.array([399, 520, 899])
     res = WindowedDMDc(x, u, cfg, DT, r_diag=r, scale=scale).identify(ends)
     stack = identify_stack(
@@ -206,12 +206,12 @@ def test_windowed_robust_identification_equals_fit_robust_on_each_window(setting
 
 def test_windowed_robust_identification_needs_its_extras():
     _, _, x, u = system(steps=500)
-    cfg = WindowConfig(method="bcls", length=400, rank=4)
+    cfg = WindowConfig(method="bcls", window=400, rank=4)
     with pytest.raises(ConfigError, match="needs the sensor noise variances"):
         WindowedDMDc(x, u, cfg, DT).identify(450)
     with pytest.raises(DataError, match=r"r_diag has shape \(3,\)"):
         WindowedDMDc(x, u, cfg, DT, r_diag=np.ones(3))
-    kin = WindowConfig(method="iv", length=400, rank=4, kinematic=True)
+    kin = WindowConfig(method="iv", window=400, rank=4, kinematic=True)
     with pytest.raises(ConfigError, match="needs the channel scales"):
         WindowedDMDc(x, u, kin, DT).identify(450)
 
@@ -225,7 +225,7 @@ def test_the_streaming_estimator_refreshes_noise_robust_models():
     ds = load_sample("S5", history_s=20)
     x, y, u = state_matrix(ds, "truth"), state_matrix(ds, "measurement"), input_matrix(ds)
     wc = WindowConfig(
-        method="bcls", length=400, rank=16, refresh="every_n", every_n=100, kinematic=True
+        method="bcls", window=400, rank=16, refresh="every_n", every_n=100, kinematic=True
     )
     est = Estimator(noise_std=0.5 * np.nanstd(x, axis=0), window=wc)
     x_hat = np.array([est.step(a, b)[0] for a, b in zip(y[:700], u[:700], strict=True)])

@@ -71,7 +71,7 @@ def test_stabilisation_pulls_eigenvalues_inside():
 
 
 def test_robust_methods_are_window_configs_and_not_the_fast_path():
-    cfg = WindowConfig(method="iv", length=4000, rank=16, kinematic=True)
+    cfg = WindowConfig(method="iv", window=4000, rank=16, kinematic=True)
     assert not cfg.fast and WindowConfig().fast
     with pytest.raises(ConfigError, match="unknown identification method"):
         WindowConfig(method="magic")
@@ -98,12 +98,12 @@ def test_stabilisation_is_recorded_in_the_experiment():
     from workbench.estimate import BaselineSettings, EstimationConfig, estimate
 
     wc = WindowConfig(
-        method="bcls", length=4000, rank=16, refresh="every_n", every_n=800, stabilize=0.999
+        method="bcls", window=4000, rank=16, refresh="every_n", every_n=800, stabilize=0.999
     )
     ds = estimate(
         "S1",
         EstimationConfig(
-            window=wc, history_s=130, keep_series=False, baseline=BaselineSettings(physics=False)
+            model=wc, history_s=130, keep_series=False, baseline=BaselineSettings(physics=False)
         ),
     )
     assert "stabilized_eigs" in ds and int(ds["stabilized_eigs"].sum()) >= 0

@@ -48,7 +48,7 @@ def _reference(x, u, end, rank, method):
 
 
 def _max_rel_error(x, u, rank, method, windows=220):
-    w = WindowedDMDc(x, u, WindowConfig(length=L, rank=rank, method=method), DT)
+    w = WindowedDMDc(x, u, WindowConfig(window=L, rank=rank, method=method), DT)
     ends = w.ends()[:windows]
     fast = w.identify(ends)
     cond = w.condition(ends)
@@ -152,7 +152,7 @@ def test_steady_wind_input_is_dropped_in_every_window():
     "cfg,msg",
     [
         (dict(rank=0), "integer >= 1"),
-        (dict(rank=6, length=6), "must be an integer larger than the rank"),
+        (dict(rank=6, window=6), "must be an integer larger than the rank"),
         (dict(method="qr"), "unknown identification method"),
         (dict(refresh="sometimes"), "unknown refresh policy"),
     ],
@@ -165,7 +165,7 @@ def test_bad_window_settings(cfg, msg):
 def test_bad_window_against_data(s5):
     x, u = s5["measurement"]
     with pytest.raises(ConfigError, match="larger than the state dimension"):
-        WindowedDMDc(x, u, WindowConfig(rank=17, length=200), DT)
+        WindowedDMDc(x, u, WindowConfig(rank=17, window=200), DT)
     with pytest.raises(ConfigError, match="longer than the record"):
         WindowedDMDc(x[:, :50], u[:, :49], WindowConfig(rank=6), DT)
     w = WindowedDMDc(x, u, WindowConfig(rank=6), DT)

@@ -62,13 +62,13 @@ def test_every_config_in_every_group_composes_and_builds(group, option):
     assert cfg[group] is not None
     samples = samples_from_cfg(cfg)
     est = estimation_config_from_cfg(cfg, samples)  # every setting converts and validates
-    assert est.window.rank >= 1 and samples
+    assert est.model.rank >= 1 and samples
 
 
 @pytest.mark.parametrize("option", sorted(f.stem for f in (CONF / "point").glob("*.yaml")))
 def test_every_paper_point_composes_and_builds(option):
     cfg = composed([f"+point={option}"])
-    assert estimation_config_from_cfg(cfg, samples_from_cfg(cfg)).window.rank >= 1
+    assert estimation_config_from_cfg(cfg, samples_from_cfg(cfg)).model.rank >= 1
 
 
 @pytest.mark.parametrize("launcher", ["joblib", "local2", "slurm", "basic"])

@@ -36,7 +36,7 @@ def main() -> None:
     results = {}
     for prot, ridge in RUNS:
         cfg = EstimationConfig(
-            protocol=prot, keep_series=False, window=WindowConfig(rank=6, ridge=ridge)
+            protocol=prot, keep_series=False, model=WindowConfig(rank=6, ridge=ridge)
         )
         t0 = time.perf_counter()
         ds = estimate(ids, cfg)

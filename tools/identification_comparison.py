@@ -42,12 +42,12 @@ def window_config(name: str) -> tuple[WindowConfig, float]:
     """The W-DMD settings of a model option and the record it needs before the segment."""
     with initialize_config_dir(_conf_dir(), version_base=None):
         cfg = compose("config", overrides=[f"model={name}"])
-    return estimation_config_from_cfg(cfg).window, max(20.0, float(cfg.model.min_history_s))
+    return estimation_config_from_cfg(cfg).model, max(20.0, float(cfg.model.min_history_s))
 
 
 def refresh_cost(wc: WindowConfig) -> float:
     """Seconds to identify one window of S5 measurements with this option."""
-    ds = load_sample("S5", history_s=wc.length / 40 + 5)
+    ds = load_sample("S5", history_s=wc.window / 40 + 5)
     y = state_matrix(ds, "measurement")
     x = Scaler.fit(y).transform(y).T
     u = input_matrix(ds).T
@@ -81,7 +81,7 @@ def main() -> None:
         ds = estimate(
             ids,
             EstimationConfig(
-                window=wc,
+                model=wc,
                 protocol=protocol,
                 history_s=hist,
                 keep_series=False,

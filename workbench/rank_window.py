@@ -36,7 +36,7 @@ def _job_config(cfg, rank: int, seconds: float):
     """The estimation settings of one run: the job's, at ``rank``, over the whole window."""
     return dataclasses.replace(
         cfg,
-        window=dataclasses.replace(cfg.window, rank=rank),
+        model=dataclasses.replace(cfg.model, rank=rank),
         filters=tuple(f for f in cfg.filters if f.name == cfg.primary),
         segment_s=seconds,
         baseline=BaselineSettings.none(),

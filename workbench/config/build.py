@@ -161,8 +161,7 @@ def estimation_config_from_cfg(cfg: DictConfig, samples: list[str] | None = None
         node = value_at(cfg, path, _ABSENT)
         if name in ("filters", "keep_series") or node is _ABSENT:
             continue
-        if name == "window":
-            node = _window_node(node)  # interim
+        if name == "model":
             values[name] = from_node(WindowConfig, node, path, others=EDGE_KEYS[path])
         else:
             values[name] = convert(node, hints[name], path)
@@ -200,10 +199,3 @@ def _variants(cfg: DictConfig, primary: str, default) -> tuple:
         FilterSettings, cfg.get("filter"), "filter", fields=shared, others=_keys_in("filter")
     )
     return tuple(preset(name, **constants) for name in names)
-
-
-def _window_node(node):  # interim
-    """The model group with model.window as WindowConfig's field length."""  # interim
-    plain = OmegaConf.to_container(node, resolve=True)  # interim
-    renamed = {("length" if k == "window" else k): v for k, v in plain.items()}  # interim
-    return OmegaConf.create(renamed)  # interim

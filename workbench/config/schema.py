@@ -36,7 +36,7 @@ PRESET_FIELDS = ("name", "fading", "adapt_q", "noise_scales")
 
 #: The conf/ key of every field of EstimationConfig (a dataclass field: the whole group).
 ESTIMATION_KEYS = {
-    "window": "model",  # WindowConfig
+    "model": "model",  # WindowConfig
     "primary": "filter.primary",
     "filters": "filter.variants",  # preset names; the constants are the filter group's
     "smoother": "filter.smoother",
@@ -103,7 +103,6 @@ def schema() -> dict:
             tree.setdefault(path, {}).update(_plain(value))  # type: ignore[arg-type]
         else:
             _put(tree, path, _plain(value))
-    tree["model"] = _as_keys(tree["model"])  # interim
     tree["sensors"] = _plain(SensorModel())
     return {g: _labels_first(tree[g]) for g in GROUPS}
 
@@ -142,8 +141,3 @@ def _labels_first(group: dict) -> dict:
     last = {k: v for k, v in group.items() if k in edge and k not in first}
     fields = {k: v for k, v in group.items() if k not in first and k not in last}
     return {**first, **fields, **last}
-
-
-def _as_keys(group: dict) -> dict:  # interim
-    """The model group with WindowConfig.length under its key ``window``."""  # interim
-    return {("window" if k == "length" else k): v for k, v in group.items()}  # interim

@@ -38,8 +38,8 @@ class EstimationConfig:
 
     Parameters
     ----------
-    window : WindowConfig
-        W-DMD settings (length, rank, method, refresh policy, ...).
+    model : WindowConfig
+        W-DMD settings (window length, rank, method, refresh policy, ...).
     filters : tuple of FilterSettings
         The filter variants that run, side by side (the comparison set; default: the four
         ablations with paper constants). Each has its estimate and its own prior column
@@ -91,7 +91,7 @@ class EstimationConfig:
         T = U^_k^T U^_(k-1) (method.md §4); estimates are mapped back, x = U^ z.
     """
 
-    window: WindowConfig = field(default_factory=WindowConfig)
+    model: WindowConfig = field(default_factory=WindowConfig)
     filters: tuple[FilterSettings, ...] = tuple(
         PRESETS[k] for k in ("kf", "stf", "sage_husa", "astkf")
     )
@@ -112,10 +112,10 @@ class EstimationConfig:
     diagnostics: bool = True
 
     def __post_init__(self) -> None:
-        if self.window.delays > 1 and not self.window.fast:
+        if self.model.delays > 1 and not self.model.fast:
             raise ConfigError(
                 "a delay embedding (delays > 1) needs the ls or proctor W-DMD, got "
-                f"method={self.window.method!r} with kinematic={self.window.kinematic}."
+                f"method={self.model.method!r} with kinematic={self.model.kinematic}."
             )
         for name in ("q0_scale", "r0_scale"):
             v = getattr(self, name)
@@ -134,18 +134,18 @@ class EstimationConfig:
             raise ConfigError(
                 f"the primary filter {self.primary!r} is not among the variants {names}."
             )
-        if self.protocol == "offline" and not self.offline_train_s > self.window.length * DT:
+        if self.protocol == "offline" and not self.offline_train_s > self.model.window * DT:
             raise ConfigError(
-                f"offline_train_s must be longer than one window ({self.window.length * DT:g} s), "
+                f"offline_train_s must be longer than one window ({self.model.window * DT:g} s), "
                 f"got {self.offline_train_s}."
             )
         need = (
-            self.window.length * DT
+            self.model.window * DT
             + max(f.calibration_s for f in self.filters)
             + max(f.horizon_s for f in self.filters)
             + 1.0
         )
-        if self.window.refresh == "threshold" and self.history_s < need:
+        if self.model.refresh == "threshold" and self.history_s < need:
             raise ConfigError(
                 f"the threshold policy needs history_s >= {need:.1f} s (window, "
                 f"calibration and horizon before the segment), got "
@@ -161,10 +161,10 @@ class EstimationConfig:
                 f"segment_s must be longer than the longest forecast horizon "
                 f"({max(self.horizons_s):g} s), got {self.segment_s}."
             )
-        if self.history_s < self.window.length * DT:
+        if self.history_s < self.model.window * DT:
             raise ConfigError(
                 f"history_s ({self.history_s} s) must cover one window "
-                f"({self.window.length * DT:.2f} s)."
+                f"({self.model.window * DT:.2f} s)."
             )
 
     def to_dict(self) -> dict:
@@ -176,8 +176,8 @@ class EstimationConfig:
         """The refresh policy: the window's rule with the primary filter's threshold constants."""
         f = dict((f.name, f) for f in self.filters)[self.primary]
         return RefreshPolicy(
-            kind=self.window.refresh,
-            every_n=self.window.every_n,
+            kind=self.model.refresh,
+            every_n=self.model.every_n,
             threshold_k=f.threshold_k,
             horizon_s=f.horizon_s,
             average_s=f.average_s,

@@ -135,8 +135,8 @@ def estimate(
     for p in batch.preps:  # the scaled arrays hold the data: keep the time axis and attributes
         p.ds = p.ds[["in_segment"]]
     say(
-        f"identifying W-DMD models ({cfg.protocol} protocol, rank {cfg.window.rank}, "
-        f"L = {cfg.window.length})"
+        f"identifying W-DMD models ({cfg.protocol} protocol, rank {cfg.model.rank}, "
+        f"L = {cfg.model.window})"
     )
     src = _model_source(batch, cfg)
     x0, p0, q0, r0, h_run = _initial(batch, cfg, src)
@@ -265,7 +265,7 @@ def prepare_batch(ids, cfg, source, sensors, say, physics=None) -> tuple[Batch, 
             sensors=sensors,
             history_s=cfg.history_s,
             segment_s=cfg.segment_s,
-            input_lags=cfg.window.input_lags,
+            input_lags=cfg.model.input_lags,
             record=full,
         )
         preps.append(p)
@@ -279,7 +279,7 @@ def prepare_batch(ids, cfg, source, sensors, say, physics=None) -> tuple[Batch, 
     t_len = preps[0].xs.shape[0]
     if any(p.xs.shape[0] != t_len for p in preps):
         raise DataError("samples have records of different lengths; use one source and history.")
-    n_f, d = len(cfg.filters), cfg.window.delays
+    n_f, d = len(cfg.filters), cfg.model.delays
     measured = np.array([s in sensors.measured for s in STATES])
     h = np.eye(len(STATES))[measured]
     ident = [_identification_data(p, cfg.protocol) for p in preps]
@@ -290,11 +290,11 @@ def prepare_batch(ids, cfg, source, sensors, say, physics=None) -> tuple[Batch, 
         variant=np.tile(np.arange(n_f), len(ids)),
         measured=measured,
         h=np.hstack([h, np.zeros((h.shape[0], len(STATES) * (d - 1)))]),
-        start=cfg.window.length + d - 1,  # first prior: a full window of embedded rows
+        start=cfg.model.window + d - 1,  # first prior: a full window of embedded rows
         seg_start=int(np.argmax(preps[0].seg)),
         id_data=np.stack([embed(z, d) for z in ident]),
-        inputs=inputs if cfg.window.control else np.zeros_like(inputs),
-        train=[(embed(x, d), u if cfg.window.control else 0 * u) for x, u in train] or None,
+        inputs=inputs if cfg.model.control else np.zeros_like(inputs),
+        train=[(embed(x, d), u if cfg.model.control else 0 * u) for x, u in train] or None,
     )
     return batch, phys
 
@@ -321,7 +321,7 @@ def _training_stretch(full: xr.Dataset, p: Prepared, cfg: EstimationConfig) -> t
     x = p.scaler.transform(state_matrix(part, "truth"))
     u = input_matrix(part)
     us = scale_inputs(u, p.input_mean, p.input_std)  # the stretch's own input scaling
-    return x, lagged(us, cfg.window.input_lags)
+    return x, lagged(us, cfg.model.input_lags)
 
 
 def _model_source(batch: Batch, cfg: EstimationConfig) -> ModelSource:
@@ -335,7 +335,7 @@ def _model_source(batch: Batch, cfg: EstimationConfig) -> ModelSource:
         return WindowedSource(
             batch.id_data,
             batch.inputs,
-            cfg.window,
+            cfg.model,
             cfg.refresh,
             rows=rows,
             start=batch.start,
@@ -345,9 +345,9 @@ def _model_source(batch: Batch, cfg: EstimationConfig) -> ModelSource:
             r_diag=r_diag,
             scale=scale,
         )
-    big_l, k = cfg.window.length, batch.start
+    big_l, k = cfg.model.window, batch.start
     return OnlineWindowedSource(
-        cfg.window,
+        cfg.model,
         batch.id_data[rows, k - big_l : k],
         batch.inputs[rows, k - big_l : k - 1],
         start=k,
@@ -375,7 +375,7 @@ def _offline_fit(x: np.ndarray, u: np.ndarray, cfg: EstimationConfig, std: np.nd
     The training data are clean (the truth), so the noise-robust methods see zero sensor
     noise; ``std`` (16,) are the channel scales of the kinematic structure.
     """
-    window = dataclasses.replace(cfg.window, length=x.shape[0])
+    window = dataclasses.replace(cfg.model, window=x.shape[0])
     n_x = x.shape[1]
     scale = np.tile(std, n_x // len(STATES))
     return fit_window(x.T, u[:-1].T, window, DT, r_diag=np.zeros(n_x), scale=scale)
@@ -388,7 +388,7 @@ def _full_noise(r_diag: np.ndarray, batch: Batch) -> np.ndarray:
 
 def _initial(batch: Batch, cfg: EstimationConfig, src) -> tuple:
     """x0, P0, Q0, R0 per run (module docstring) and the filter's observation matrix."""
-    n_x, k, big_l = batch.id_data.shape[2], batch.start, cfg.window.length
+    n_x, k, big_l = batch.id_data.shape[2], batch.start, cfg.model.window
     bsz = batch.sample.size
     x0, p0, q0 = np.zeros((bsz, n_x)), np.zeros((bsz, n_x, n_x)), np.zeros((bsz, n_x, n_x))
     r0 = np.zeros((bsz, batch.h.shape[0], batch.h.shape[0]))
@@ -401,7 +401,7 @@ def _initial(batch: Batch, cfg: EstimationConfig, src) -> tuple:
             first[s] = _offline_fit(batch.train[s][0], batch.train[s][1], cfg, p.std)
         else:
             sc = np.tile(p.std, n_x // 16)
-            first[s] = fit_window(x, u, cfg.window, DT, r_diag=rn, scale=sc)
+            first[s] = fit_window(x, u, cfg.model, DT, r_diag=rn, scale=sc)
         noisy = cfg.q0_noise_correction and cfg.protocol == "measurement"
         q_s = residual_q0(x, u, first[s].A, first[s].B, rn if noisy else None)
         pd = np.ones(len(STATES))

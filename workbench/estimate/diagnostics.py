@@ -68,7 +68,7 @@ def forecast_errors(batch, cfg, res, starts: np.ndarray) -> np.ndarray:
     out = np.full((len(batch.preps), horizons.size), np.nan)
     if not cfg.diagnostics or res.A_models is None:
         return out
-    n, d = len(STATES), cfg.window.delays
+    n, d = len(STATES), cfg.model.delays
     for j, i in enumerate(res.model_runs):
         s = int(batch.sample[i])
         mods = [_ModelAt(res.A_models[j, t], res.B_models[j, t]) for t in range(starts.size)]

@@ -120,7 +120,7 @@ def _settings(args: argparse.Namespace):
         )
     if args.out and Path(args.out).is_dir():
         raise ConfigError(f"--out {args.out!r} is a folder; expected a file name (e.g. s5.nc).")
-    window = WindowConfig(length=args.window, rank=args.rank, refresh=args.refresh)
+    window = WindowConfig(window=args.window, rank=args.rank, refresh=args.refresh)
     source = OpenFASTSource(args.openfast) if args.openfast else BuiltinSource()
     return window, preset(args.filter), source
 
@@ -131,7 +131,7 @@ def _title(args: argparse.Namespace, window) -> str:
     src = f"OpenFAST {args.openfast}" if args.openfast else "built-in simulator"
     smp = get_sample(args.sample)
     return (
-        f"{smp.sample} ({smp.dlc}), {src}: W-DMD rank {window.rank}, L = {window.length}, "
+        f"{smp.sample} ({smp.dlc}), {src}: W-DMD rank {window.rank}, L = {window.window}, "
         f"refresh {window.refresh}, {args.filter}{', realtime' if args.realtime else ''}"
     )
 

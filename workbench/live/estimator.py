@@ -140,7 +140,7 @@ class Estimator:
     @property
     def ready(self) -> bool:
         """Whether the warm-up is over (the estimates are numbers)."""
-        return self.k >= self.window.length - 1
+        return self.k >= self.window.window - 1
 
     def step(self, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Take the measurement y_k and the input u_k; return x^_k and its standard deviation.
@@ -159,9 +159,9 @@ class Estimator:
         """
         y, u = np.asarray(y, float).ravel(), np.asarray(u, float).ravel()
         self.k += 1
-        if self.k < self.window.length - 1:
+        if self.k < self.window.window - 1:
             return self._warm(y, u)
-        if self.k == self.window.length - 1:
+        if self.k == self.window.window - 1:
             self._warm(y, u)
             return self._start()
         return self._filter(y, u)
@@ -200,7 +200,7 @@ class Estimator:
             v = np.zeros_like(v)
         self._r_diag = (self.noise_std / self.scaler.std) ** 2
         self._u_prev = v[-1]
-        big_l = self.window.length
+        big_l = self.window.window
         sc = np.asarray(self.scaler.std, float)  # physical channel scales (kinematic rows)
         self.source = OnlineWindowedSource(
             self.window,

@@ -289,7 +289,7 @@ def replay(
     -------
     LiveStats
     """
-    stats = LiveStats(stretch, est.window.length, realtime=realtime)
+    stats = LiveStats(stretch, est.window.window, realtime=realtime)
     y, u = stretch.y, stretch.u
     t_start = clock()
     try:

@@ -112,7 +112,7 @@ def replay_config(
         If the stretch is not one the batch path can run (e.g. less history than a window).
     """
     return EstimationConfig(
-        window=window,
+        model=window,
         filters=(settings,),
         primary=settings.name,
         smoother=False,
@@ -171,11 +171,11 @@ def load_stretch(
         raise ConfigError("the live estimator identifies from measurements of every state.")
     t0 = smp.t_start - HISTORY_S if t0 is None else float(t0)
     t1 = smp.t_end if t1 is None else float(t1)
-    need = (window.length + 1) * DT
+    need = (window.window + 1) * DT
     if not (t1 - t0 >= need):
         raise ConfigError(
             f"t0 = {t0:g} s and t1 = {t1:g} s leave no stretch longer than the warm-up "
-            f"({need:g} s: one window of {window.length} samples and one filtered step)."
+            f"({need:g} s: one window of {window.window} samples and one filtered step)."
         )
     try:
         cfg = replay_config(window, settings, smp.t_start - t0, t1 - smp.t_start)
@@ -217,7 +217,7 @@ def _record_stretch(smp, t0, t1, window, source, sensors, why: str) -> Stretch:
     i0, i1 = int(round((t0 - t[0]) / DT)), int(round((t1 - t[0]) / DT))
     ds = full.isel(time=slice(i0, i1))
     check_frozen(ds)
-    out = _stretch_of(ds, p, sensors, score_from=window.length)
+    out = _stretch_of(ds, p, sensors, score_from=window.window)
     out.why_not = why
     return out
 

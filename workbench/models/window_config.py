@@ -25,7 +25,7 @@ class WindowConfig:
 
     Parameters
     ----------
-    length : int
+    window : int
         Window length L in snapshots (L - 1 snapshot pairs); default 100 (2.5 s at 40 Hz).
     step : int
         Spacing of consecutive windows, snapshots (default 1).
@@ -75,7 +75,7 @@ class WindowConfig:
     few seconds.
     """
 
-    length: int = 100
+    window: int = 100
     step: int = 1
     rank: int = 6
     method: str = "ls"
@@ -125,9 +125,9 @@ class WindowConfig:
             or self.rank < 1
         ):
             raise ConfigError(f"the W-DMD rank must be an integer >= 1, got {self.rank!r}.")
-        if not isinstance(self.length, int | np.integer) or self.length <= self.rank:
+        if not isinstance(self.window, int | np.integer) or self.window <= self.rank:
             raise ConfigError(
-                f"the window length ({self.length!r} snapshots) must be an integer "
+                f"the window length ({self.window!r} snapshots) must be an integer "
                 f"larger than the rank ({self.rank})."
             )
         if self.step < 1 or self.every_n < 1:

@@ -225,21 +225,21 @@ class WindowedDMDc:
         n, big_n = self.x.shape
         self.r_diag, self.scale = robust_extras(config, 1, n, r_diag, scale)
         check_rank(config.rank, n)
-        if config.length > big_n:
+        if config.window > big_n:
             raise ConfigError(
-                f"the window length {config.length} is longer than the record ({big_n} snapshots)."
+                f"the window length {config.window} is longer than the record ({big_n} snapshots)."
             )
         q = n + self.u.shape[0]
-        if config.length - 1 < q and config.method == "proctor" and config.p is None:
+        if config.window - 1 < q and config.method == "proctor" and config.p is None:
             raise ConfigError(
-                f"a window of {config.length} snapshots has fewer pairs than the "
+                f"a window of {config.window} snapshots has fewer pairs than the "
                 f"{q} regressors; use a longer window or a smaller p."
             )
 
     @property
     def first_end(self) -> int:
         """Index of the last snapshot of the earliest possible window."""
-        return self.cfg.length - 1
+        return self.cfg.window - 1
 
     def ends(self, first: int | None = None, last: int | None = None) -> np.ndarray:
         """Window ends every ``config.step`` snapshots.
@@ -264,7 +264,7 @@ class WindowedDMDc:
 
     def _windows(self, e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Window stacks (K, n, L-1) of X and X' and (K, m, L-1) of U (copies)."""
-        big_l = self.cfg.length
+        big_l = self.cfg.window
         starts = e - (big_l - 1)
         xk = sliding_window_view(self.x[:, :-1], big_l - 1, axis=1)[:, starts]
         xp = sliding_window_view(self.x[:, 1:], big_l - 1, axis=1)[:, starts]
@@ -302,7 +302,7 @@ class WindowedDMDc:
         WindowedModels
         """
         e = np.atleast_1d(np.asarray(ends, dtype=int))
-        big_l = self.cfg.length
+        big_l = self.cfg.window
         if e.size and (e.min() < big_l - 1 or e.max() > self.x.shape[1] - 1):
             raise ConfigError(f"window ends must lie in [{big_l - 1}, {self.x.shape[1] - 1}].")
         if not self.cfg.fast:
@@ -364,7 +364,7 @@ class WindowedDMDc:
 
     def _identify_robust(self, e: np.ndarray) -> WindowedModels:
         """The windows ending at ``e``, one :func:`fit_robust` each (noise-robust methods)."""
-        big_l = self.cfg.length
+        big_l = self.cfg.window
         xv = sliding_window_view(self.x, big_l, axis=1).transpose(1, 0, 2)  # (J, n, L) view
         uv = sliding_window_view(self.u, big_l - 1, axis=1).transpose(1, 0, 2)
         rd = None if self.r_diag is None else self.r_diag[0]

@@ -272,10 +272,10 @@ class OnlineWindowedSource:
         self.cfg, self.start, self.dt, self.inputs = config, start, dt, inputs
         self.r_diag, self.scale = r_diag, scale
         bsz, big_l, n = x_window.shape
-        if big_l != config.length or u_window.shape[:2] != (bsz, big_l - 1):
+        if big_l != config.window or u_window.shape[:2] != (bsz, big_l - 1):
             raise ConfigError(
-                f"the first window must hold {config.length} snapshots and "
-                f"{config.length - 1} inputs per run, got {x_window.shape} and {u_window.shape}."
+                f"the first window must hold {config.window} snapshots and "
+                f"{config.window - 1} inputs per run, got {x_window.shape} and {u_window.shape}."
             )
         reduced = _check_coordinates(coordinates, config)
         self.runs = _RunModels(bsz, n, u_window.shape[2], config.rank, reduced, h)
@@ -296,7 +296,7 @@ class OnlineWindowedSource:
         u_prev : numpy.ndarray
             (B, m) input u_(j-1) that led to it.
         """
-        big_l = self.cfg.length
+        big_l = self.cfg.window
         self._x[:, self._px] = self._x[:, self._px + big_l] = x
         self._u[:, self._pu] = self._u[:, self._pu + big_l - 1] = u_prev
         self._px = (self._px + 1) % big_l
@@ -304,7 +304,7 @@ class OnlineWindowedSource:
 
     def windows(self) -> tuple[np.ndarray, np.ndarray]:
         """The current windows: (B, L, n) snapshots, oldest first, and (B, L - 1, m) inputs."""
-        big_l = self.cfg.length
+        big_l = self.cfg.window
         return (
             self._x[:, self._px : self._px + big_l],
             self._u[:, self._pu : self._pu + big_l - 1],
