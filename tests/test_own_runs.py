@@ -22,10 +22,12 @@ from workbench.data.cases import activate, active_catalogue, get_sample, select_
 from workbench.data.catalogue import folder_catalogue
 from workbench.data.openfast import read_openfast_channels, split_channel
 from workbench.errors import DataError
-from workbench.estimate import EstimationConfig, estimate
+from workbench.estimate import BaselineSettings, EstimationConfig, estimate
 
 pytestmark = needs_pcrunch
-QUICK = EstimationConfig(segment_s=10.0, keep_series=False, diagnostics=False, naive=True)
+QUICK = EstimationConfig(
+    segment_s=10.0, keep_series=False, diagnostics=False, baseline=BaselineSettings(naive=True)
+)
 
 
 @pytest.fixture(autouse=True)
