@@ -140,6 +140,9 @@ def run_hydra_app(app: Callable[[], object], failed: Callable[[], list] | None =
         print(f"error: {one_sentence(exc)}", file=sys.stderr)
         return 2
     except (Exception, KeyboardInterrupt) as exc:  # bad input, storage faults, Ctrl-C
+        if not debug and composing(exc):
+            print(f"error: {composition_failure(exc)}", file=sys.stderr)
+            return 2
         from workbench.cli import edge_failure
 
         failure = edge_failure(exc)
@@ -151,3 +154,28 @@ def run_hydra_app(app: Callable[[], object], failed: Callable[[], list] | None =
     if kinds:
         return 2 if set(kinds) == {"user"} else 1
     return 0
+
+
+def composing(exc: BaseException) -> bool:
+    """Whether ``exc`` came from Hydra composing the config, before any job started.
+
+    Some malformed overrides (``model.input_lags.x=1``, ``sensors=5``) make Hydra's or
+    OmegaConf's internals raise a plain ValueError or TypeError instead of their own
+    exceptions. Such an error is bad input when no frame of the workbench lies between the
+    entry point and where it was raised (a job's own code would be one: that is a bug, or
+    handled by :func:`workbench.cli.edge_failure`).
+    """
+    import traceback
+
+    if not isinstance(exc, ValueError | TypeError | KeyError | IndexError):
+        return False
+    pkg = str(Path(__file__).resolve().parent.parent)
+    frames = traceback.extract_tb(exc.__traceback__)[1:]  # [0]: run_hydra_app itself
+    return bool(frames) and not any(f.filename.startswith(pkg) for f in frames)
+
+
+def composition_failure(exc: BaseException) -> str:
+    """One sentence for an override Hydra could not apply (:func:`composing`)."""
+    overrides = " ".join(a for a in sys.argv[1:] if not a.startswith("-"))
+    first = " ".join(str(exc).split("\n")[0].split()).rstrip(".") or type(exc).__name__
+    return f"cannot apply the overrides {overrides!r}: {first}."
