@@ -137,9 +137,11 @@ class FilterBank:
             k: bool(getattr(self, k).any())
             for k in ("fade", "aq", "ar", "classical", "consistent", "psd_est", "ns")
         }
-        self.all_q = bool(self.aq.all())
+        # the runs whose Q (R) is adapted: only their estimates are formed and projected
+        self.aq_idx = _subset(self.aq)
         self.r_pre, self.r_post = self.ar & ~self.psd_est, self.ar & self.psd_est
         self.any_r_pre, self.any_r_post = bool(self.r_pre.any()), bool(self.r_post.any())
+        self.r_pre_idx, self.r_post_idx = _subset(self.r_pre), _subset(self.r_post)
 
     def step(
         self, model: ModelStep, u_prev: np.ndarray, y: np.ndarray, u: np.ndarray | None = None
@@ -239,28 +241,42 @@ class FilterBank:
         return w[:, None, None]
 
     def _adapt_r(self, inn: _Innovation, hpm: np.ndarray, w: np.ndarray) -> None:
-        """Step 6: R_k = (1 - a) R_{k-1} + a (g g^T - H P^- H^T), observed block only."""
-        hph = hpm if inn.plain else hpm @ inn.hm.transpose(0, 2, 1)
-        g = inn.gamma
-        self._set_r((1.0 - w) * self.R + w * (g[:, :, None] * g[:, None, :] - hph), inn, self.r_pre)
+        """Step 6: R_k = (1 - a) R_{k-1} + a (g g^T - H P^- H^T), observed block only.
+
+        Formed and projected for the runs that adapt R before the gain only.
+        """
+        i = self.r_pre_idx
+        hph = _rows(hpm, i) if inn.plain else _rows(hpm, i) @ _rows(inn.hm, i).transpose(0, 2, 1)
+        g, r, wi = _rows(inn.gamma, i), _rows(self.R, i), _rows(w, i)
+        self._set_r((1.0 - wi) * r + wi * (g[:, :, None] * g[:, None, :] - hph), inn, i)
 
     def _adapt_r_post(self, inn: _Innovation, w: np.ndarray) -> None:
         """PSD estimator of R after the posterior: R^ = e e^T + H P H^T, e = y - H x^.
 
-        (Akhlaghi et al. 2017); the gain of this step used R_{k-1}.
+        (Akhlaghi et al. 2017); the gain of this step used R_{k-1}. Formed and projected for
+        the runs that use it only.
         """
-        runs = self.r_post
-        hx = self.x if inn.plain else (inn.hm @ self.x[:, :, None])[..., 0]
-        e = (inn.y0 - hx) * (1.0 if inn.obs is None else inn.obs)
-        hph = self.P if inn.plain else inn.hm @ self.P @ inn.hm.transpose(0, 2, 1)
-        self._set_r((1.0 - w) * self.R + w * (e[:, :, None] * e[:, None, :] + hph), inn, runs)
+        i = self.r_post_idx
+        x, p, y0 = _rows(self.x, i), _rows(self.P, i), _rows(inn.y0, i)
+        hm = None if inn.plain else _rows(inn.hm, i)
+        hx = x if inn.plain else (hm @ x[:, :, None])[..., 0]
+        e = (y0 - hx) * (1.0 if inn.obs is None else _rows(inn.obs, i))
+        hph = p if inn.plain else hm @ p @ hm.transpose(0, 2, 1)
+        r, wi = _rows(self.R, i), _rows(w, i)
+        self._set_r((1.0 - wi) * r + wi * (e[:, :, None] * e[:, None, :] + hph), inn, i)
 
-    def _set_r(self, r_new: np.ndarray, inn: _Innovation, runs: np.ndarray) -> None:
+    def _set_r(self, r_new: np.ndarray, inn: _Innovation, i: np.ndarray | None) -> None:
+        """Observed block of the new R, projected (eigenvalue floor), on runs ``i`` (None: all)."""
         if inn.obs is not None:
-            r_new = np.where(inn.both, r_new, self.R)
-        r_new, bad = project_psd(r_new, self.eps)
-        self.counters["psd_r"] += bad & runs
-        self.R = r_new if runs.all() else np.where(runs[:, None, None], r_new, self.R)
+            r_new = np.where(_rows(inn.both, i), r_new, _rows(self.R, i))
+        r_new, bad = project_psd(r_new, _rows(self.eps, i))
+        if i is None:
+            self.counters["psd_r"] += bad
+            self.R = r_new
+        else:
+            self.counters["psd_r"][i] += bad
+            self.R = self.R.copy()
+            self.R[i] = r_new
 
     def _update(self, inn: _Innovation, xp, pm, hpm) -> tuple[np.ndarray, np.ndarray]:
         """Steps 7–8: S = H P^- H^T + R, K = P^- H^T S^-1, posterior and Joseph P."""
@@ -285,17 +301,28 @@ class FilterBank:
         return kg, np.where(inn.n_obs > 0, nis, np.nan)
 
     def _adapt_q(self, kg, pm, apa, w) -> None:
-        """Step 9: Q_k = (1 - a) Q_{k-1} + a (K g g^T K^T + P_k - A P A^T) (paper form)."""
+        """Step 9: Q_k = (1 - a) Q_{k-1} + a (K g g^T K^T + P_k - A P A^T) (paper form).
+
+        Formed and projected for the runs that adapt Q only.
+        """
+        i = self.aq_idx
+        kg, q, apa = _rows(kg, i), _rows(self.Q, i), _rows(apa, i)
         kggk = kg[:, :, None] * kg[:, None, :]
         base = apa
         if self.any["consistent"]:
-            base = np.where(self.consistent[:, None, None], pm - self.Q, apa)
-        term = kggk + self.P - base
+            base = np.where(_rows(self.consistent, i)[:, None, None], _rows(pm, i) - q, apa)
+        term = kggk + _rows(self.P, i) - base
         if self.any["psd_est"]:
-            term = np.where(self.psd_est[:, None, None], kggk, term)
-        q_new, bad = project_psd((1.0 - w) * self.Q + w * term, self.eps)
-        self.counters["psd_q"] += bad & self.aq
-        self.Q = q_new if self.all_q else np.where(self.aq[:, None, None], q_new, self.Q)
+            term = np.where(_rows(self.psd_est, i)[:, None, None], kggk, term)
+        wi = _rows(w, i)
+        q_new, bad = project_psd((1.0 - wi) * q + wi * term, _rows(self.eps, i))
+        if i is None:
+            self.counters["psd_q"] += bad
+            self.Q = q_new
+        else:
+            self.counters["psd_q"][i] += bad
+            self.Q = self.Q.copy()
+            self.Q[i] = q_new
 
     def _adapt_scales(self, inn: _Innovation, a: np.ndarray, pm: np.ndarray) -> None:
         """Recursive ML of s_q, s_r (:mod:`workbench.filters.scales`) on the adaptive runs.
@@ -372,6 +399,16 @@ class _Innovation:
         self.gamma = self.y0 - (self.hm @ xp[:, :, None])[..., 0]
         self.both = ok[:, :, None] & ok[:, None, :]
         self.n_obs = ok.sum(axis=1)
+
+
+def _subset(runs: np.ndarray) -> np.ndarray | None:
+    """Indices of the ``runs`` (bool mask) of a bank, or None when they are all of them."""
+    return None if runs.all() else np.nonzero(runs)[0]
+
+
+def _rows(a: np.ndarray, i: np.ndarray | None) -> np.ndarray:
+    """The runs ``i`` of a per-run array (all of it for None)."""
+    return a if i is None else a[i]
 
 
 def _is_eye(h: np.ndarray) -> bool:
