@@ -3,7 +3,9 @@
 ``run_cli(module, args, cwd, fault=...)`` runs a command-line entry point in a subprocess with
 ``tests/faultinject`` on PYTHONPATH, whose ``sitecustomize`` makes the named fault happen inside
 the unchanged workbench code (see its docstring: ``enospc:N``, ``readonly:PREFIX``,
-``kill:NAME:N``, ``interrupt:NAME:N``). ``snapshot(folder)`` records every file's content so a
+``kill:NAME:N``, ``interrupt:NAME:N``); ``run_here`` runs the same command without a fault as
+``main()`` in the test process (tests/inprocess.py: the run before or after a fault, whose
+process is not the point). ``snapshot(folder)`` records every file's content so a
 test can assert that nothing already stored was lost or changed. ``assert_one_sentence`` checks
 the promise: one line ``error: ...`` on stderr, the exit code, no traceback.
 """
@@ -49,6 +51,20 @@ def run_cli(
         cwd=tmp_path,
         timeout=timeout,
     )
+
+
+def run_here(
+    module: str, args: list[str], tmp_path: Path, monkeypatch, capfd, **extra: str
+) -> subprocess.CompletedProcess:
+    """``run_cli`` without a fault, as the entry point's ``main()`` in this process."""
+    import importlib
+
+    from inprocess import run_main
+
+    name = f"{module}.__main__" if module in ("workbench", "workbench.tune") else module
+    main = importlib.import_module(name).main
+    env = {"WORKBENCH_EXPERIMENTS_DIR": str(tmp_path / "exp"), **extra}
+    return run_main(main, module, args, tmp_path, monkeypatch, capfd, **env)
 
 
 def assert_one_sentence(p: subprocess.CompletedProcess, code: int = 2, match: str = "") -> str:

@@ -11,10 +11,17 @@ stderr". What ``main()`` leaves behind in the process is undone: the logging han
 adds when a job starts (a console handler and one writing into the job folder), the variables
 ``workbench.config.run_hydra_app`` sets, the working folder and ``sys.argv``. Every entry point
 keeps tests that run it as a real command (tests/test_cli.py, tests/test_reliability*.py).
+
+A module fixture (a study, a sweep that several tests read) has neither ``monkeypatch`` nor
+``capfd``: ``run_main_once(main, prog, args, cwd, **env)`` does the same with a monkeypatch
+context of its own and Python-level capture of ``sys.stdout`` / ``sys.stderr`` (what the entry
+points, Rich and Hydra's log handlers print; not what C libraries write to the descriptors).
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import logging
 import os
 import subprocess
@@ -22,6 +29,8 @@ import sys
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+
+import pytest
 
 #: Environment variables ``run_hydra_app`` sets for the processes it starts.
 _SET_BY_MAIN = ("WORKBENCH_LAUNCH_ID", "PYTHONWARNINGS", "HYDRA_FULL_ERROR")
@@ -39,6 +48,48 @@ def run_main(
     **env: str,
 ) -> subprocess.CompletedProcess:
     """``python -m prog args`` in ``cwd`` with ``env`` added, run as ``main()`` in this process."""
+    return _run(main, prog, args, cwd, monkeypatch, _FdOutput(capfd), env)
+
+
+def run_main_once(
+    main: Callable[[], int], prog: str, args: list, cwd: Path, **env: str
+) -> subprocess.CompletedProcess:
+    """:func:`run_main` for a module fixture: its own monkeypatch, Python-level capture."""
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        return _run(main, prog, args, cwd, monkeypatch, _SysOutput(), env)
+
+
+class _FdOutput:
+    """What the process writes to its descriptors 1 and 2 (pytest's ``capfd``)."""
+
+    def __init__(self, capfd) -> None:
+        self.capfd = capfd
+
+    @contextlib.contextmanager
+    def capturing(self):
+        self.capfd.readouterr()
+        yield
+
+    def read(self) -> tuple[str, str]:
+        return self.capfd.readouterr()
+
+
+class _SysOutput:
+    """What is written to ``sys.stdout`` and ``sys.stderr``."""
+
+    def __init__(self) -> None:
+        self.out, self.err = io.StringIO(), io.StringIO()
+
+    @contextlib.contextmanager
+    def capturing(self):
+        with contextlib.redirect_stdout(self.out), contextlib.redirect_stderr(self.err):
+            yield
+
+    def read(self) -> tuple[str, str]:
+        return self.out.getvalue(), self.err.getvalue()
+
+
+def _run(main, prog, args, cwd, monkeypatch, output, env) -> subprocess.CompletedProcess:
     argv = [str(a) for a in args]
     monkeypatch.chdir(cwd)
     monkeypatch.setattr(sys, "argv", [prog, *argv])
@@ -52,8 +103,7 @@ def run_main(
         monkeypatch.setenv(name, value)
     root = logging.getLogger()
     handlers, level = list(root.handlers), root.level
-    capfd.readouterr()
-    with warnings.catch_warnings(record=True) as caught:
+    with output.capturing(), warnings.catch_warnings(record=True) as caught:
         warnings.resetwarnings()
         warnings.simplefilter("default")
         for category in _HIDDEN:
@@ -69,7 +119,7 @@ def run_main(
                 root.removeHandler(h)
                 h.close()
             root.setLevel(level)
-    out, err = capfd.readouterr()
+    out, err = output.read()
     err += "".join(
         warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line) for w in caught
     )

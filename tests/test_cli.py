@@ -1,4 +1,8 @@
-"""Command-line behaviour: the default job, exit code 2 on bad input, config composition."""
+"""Command-line behaviour: the default job, exit code 2 on bad input, config composition.
+
+The commands run as commands, except where what they print is the point and not the process:
+those run as ``main()`` in this process (tests/inprocess.py).
+"""
 
 from __future__ import annotations
 
@@ -9,6 +13,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from inprocess import run_main
 
 from workbench.data.schema import DISPLACEMENTS
 
@@ -25,6 +30,15 @@ def run(args, tmp_path, module="workbench"):
         cwd=tmp_path,
         timeout=600,
     )
+
+
+def run_here(args, tmp_path, monkeypatch, capfd, module="workbench"):
+    """``run`` as ``main()`` in this process."""
+    import importlib
+
+    main = importlib.import_module(f"{module}.__main__").main
+    env = {"WORKBENCH_EXPERIMENTS_DIR": str(tmp_path / "exp")}
+    return run_main(main, module, args, tmp_path, monkeypatch, capfd, **env)
 
 
 def test_default_job_prints_the_table_4_comparison_and_saves_the_result(tmp_path):
@@ -54,8 +68,9 @@ def test_default_job_prints_the_table_4_comparison_and_saves_the_result(tmp_path
     assert set(ds["estimator"].values) >= {"measure", "dmd_prior", "kf", "astkf", "rts"}
 
 
-def test_truth_protocol_is_labelled_optimistic(tmp_path):
-    p = run(["protocol=truth", "save=false"], tmp_path)
+def test_truth_protocol_is_labelled_optimistic(tmp_path, monkeypatch, capfd):
+    args = ["protocol=truth", "save=false", "case.segment_s=10"]
+    p = run_here(args, tmp_path, monkeypatch, capfd)
     assert p.returncode == 0, p.stderr
     assert "optimistic" in p.stdout and "truth protocol" in p.stdout
 
@@ -96,8 +111,8 @@ def test_stats_command_prints_both_comparisons(tmp_path, shared_openfast):
         assert p.stdout.count(ch) >= 4, ch
 
 
-def test_periods_command(tmp_path):
-    p = run(["periods"], tmp_path, module="workbench.data")
+def test_periods_command(tmp_path, monkeypatch, capfd):
+    p = run_here(["periods"], tmp_path, monkeypatch, capfd, module="workbench.data")
     assert p.returncode == 0 and p.stdout.count("yes") == 7, p.stdout
 
 
@@ -139,9 +154,12 @@ def test_blas_threads_are_held_for_the_job_and_a_bad_setting_is_one_sentence(tmp
     assert "WORKBENCH_BLAS_THREADS must be a whole number of threads, got 'two'." in p.stderr
 
 
-def test_the_offline_protocol_runs_from_the_command_line_with_a_partial_layout(tmp_path):
+def test_the_offline_protocol_runs_from_the_command_line_with_a_partial_layout(
+    tmp_path, monkeypatch, capfd
+):
     layout = "sensors.layout=[PtfmSurge,PtfmSway,PtfmHeave,PtfmRoll,PtfmPitch,PtfmYaw,RotSpeed]"
-    p = run(["protocol=offline", layout, "case.segment_s=10", "save=false"], tmp_path)
+    args = ["protocol=offline", layout, "case.segment_s=10", "save=false"]
+    p = run_here(args, tmp_path, monkeypatch, capfd)
     assert p.returncode == 0, p.stderr[-2000:]
     assert "offline protocol" in p.stdout and "TTDspFA" in p.stdout
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -244,15 +245,16 @@ def test_plain_dmd_withholds_the_inputs():
 
 
 def test_delay_embedding_estimates_the_current_block():
-    base = EstimationConfig(keep_series=False, physics=False)
     emb = EstimationConfig(window=WindowConfig(rank=8, delays=2), keep_series=False, physics=False)
-    a, b = estimate("S5", base), estimate("S5", emb)
+    b = estimate("S5", emb)
     assert b.sizes["variable"] == 16
     r = float(b["ratio_to_measure"].sel(sample="S5", estimator="astkf"))
     assert 0 < r < 0.6 and np.isfinite(b["forecast_error"]).all()
     with pytest.raises(ConfigError, match="delay embedding"):
         EstimationConfig(window=WindowConfig(method="iv", rank=16, length=2000, delays=2))
-    assert a.attrs["settings"] != b.attrs["settings"]
+    # the result records its delay embedding (the settings are the config's, not the default's)
+    assert json.loads(b.attrs["settings"])["window"]["delays"] == 2
+    assert json.loads(b.attrs["settings"]) == json.loads(json.dumps(emb.to_dict(), default=str))
 
 
 def test_uncertainty_is_stored_and_the_measurement_band_covers_95_percent(s5):

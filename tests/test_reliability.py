@@ -3,7 +3,9 @@
 Each test injects a real fault (tests/faults.py: a full disk, a read-only folder, SIGKILL,
 Ctrl-C, a damaged file) into the unchanged code and checks the promise: one sentence on stderr
 and exit code 2 (130 for Ctrl-C), no traceback, nothing already stored lost or changed, no
-half-written file under its final name, and no number printed that is not a result.
+half-written file under its final name, and no number printed that is not a result. The faults
+happen in commands (processes); the runs before or after them, and the checks of what is
+printed, run as ``main()`` in this process (``run_here``).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import re
 import numpy as np
 import pytest
 import xarray as xr
-from faults import assert_one_sentence, leftovers, run_cli, snapshot
+from faults import assert_one_sentence, leftovers, run_cli, run_here, snapshot
 
 from workbench.data.cache import cached_dataset, file_digest
 from workbench.errors import ConfigError, StorageError
@@ -53,8 +55,9 @@ def test_openfast_inputs_are_keyed_by_content(tmp_path, monkeypatch):
     assert file_digest(run) == file_digest(run)
 
 
-def test_noise_free_sensors_run_with_ratios_not_available(tmp_path):
-    p = run_cli("workbench", ["sensors.noise=0", "save=false", *TINY], tmp_path)
+def test_noise_free_sensors_run_with_ratios_not_available(tmp_path, monkeypatch, capfd):
+    args = ["sensors.noise=0", "save=false", *TINY]
+    p = run_here("workbench", args, tmp_path, monkeypatch, capfd)
     assert p.returncode == 0, p.stderr[-3000:]
     assert "Traceback" not in p.stderr
     overall = next(ln for ln in p.stdout.splitlines() if "Overall (8)" in ln)
@@ -62,9 +65,9 @@ def test_noise_free_sensors_run_with_ratios_not_available(tmp_path):
     assert "noise-free sensors" in p.stdout
 
 
-def test_partial_sensing_prints_no_absurd_number(tmp_path):
+def test_partial_sensing_prints_no_absurd_number(tmp_path, monkeypatch, capfd):
     args = ["sensors.layout=[PtfmHeave,PtfmPitch]", "protocol=truth", "save=false", *TINY]
-    p = run_cli("workbench", args, tmp_path)
+    p = run_here("workbench", args, tmp_path, monkeypatch, capfd)
     assert p.returncode == 0, p.stderr[-3000:]
     out = p.stdout
     assert not re.search(r"\binf\b|\bnan\b|\d{8,}", out), out
@@ -75,9 +78,9 @@ def test_partial_sensing_prints_no_absurd_number(tmp_path):
 
 
 # ------------------------------------------------------------------ storage faults
-def test_a_run_on_a_full_disk_says_so_and_keeps_what_was_there(tmp_path):
+def test_a_run_on_a_full_disk_says_so_and_keeps_what_was_there(tmp_path, monkeypatch, capfd):
     exp = tmp_path / "exp"
-    assert run_cli("workbench", TINY, tmp_path).returncode == 0
+    assert run_here("workbench", TINY, tmp_path, monkeypatch, capfd).returncode == 0
     before = snapshot(exp)
     p = run_cli("workbench", [*TINY, "resume=false"], tmp_path, fault="enospc_on:*/.result.nc.*")
     assert_one_sentence(p, match="the disk is full")
@@ -96,7 +99,7 @@ def test_a_read_only_experiments_folder_gives_one_sentence(tmp_path):
     assert list(exp.iterdir()) == []
 
 
-def test_a_sweep_that_fills_the_disk_stops_and_resumes(tmp_path):
+def test_a_sweep_that_fills_the_disk_stops_and_resumes(tmp_path, monkeypatch, capfd):
     exp = tmp_path / "exp"
     args = ["-m", "model.rank=3,4", *TINY]
     p = run_cli("workbench", args, tmp_path, fault="enospc_on:*/1_*/.result.nc.*")
@@ -106,7 +109,7 @@ def test_a_sweep_that_fills_the_disk_stops_and_resumes(tmp_path):
     assert json.loads((first / "run.json").read_text())["status"] == "ok"
     assert leftovers(exp) == []
     _readable(exp)
-    p = run_cli("workbench", args, tmp_path)  # space again: the finished job is not redone
+    p = run_here("workbench", args, tmp_path, monkeypatch, capfd)  # space again: not redone
     assert p.returncode == 0, p.stderr[-3000:]
     assert "2 ok (1 from the store)" in p.stdout
 
@@ -134,14 +137,15 @@ def test_writes_leave_no_temporary_file_and_name_the_destination(tmp_path, monke
 
 
 # ------------------------------------------------------------------ kill and Ctrl-C
-def test_a_run_killed_at_any_write_leaves_only_whole_files(tmp_path):
+@pytest.mark.slow
+def test_a_run_killed_at_any_write_leaves_only_whole_files(tmp_path, monkeypatch, capfd):
     exp = tmp_path / "exp"
     for where in ("to_netcdf:1", "replaced:1", "replaced:2"):  # in, after result.nc, store
         p = run_cli("workbench", TINY, tmp_path, fault=f"kill:{where}")
         assert p.returncode == -9, p.stderr[-2000:]
         _readable(exp)
     assert not list(exp.rglob("run.json"))  # no job was recorded as done
-    p = run_cli("workbench", TINY, tmp_path)
+    p = run_here("workbench", TINY, tmp_path, monkeypatch, capfd)
     assert p.returncode == 0, p.stderr[-3000:]
     assert len(list(exp.rglob("run.json"))) == 1
 
@@ -156,12 +160,12 @@ def test_ctrl_c_exits_130_without_a_traceback(tmp_path):
 
 
 # ------------------------------------------------------------------ names that become paths
-def test_names_cannot_place_files_outside_the_experiments_folder(tmp_path):
+def test_names_cannot_place_files_outside_the_experiments_folder(tmp_path, monkeypatch, capfd):
     work = tmp_path / "a" / "b"
     work.mkdir(parents=True)
-    p = run_cli("workbench", ["-m", "sweep_name=../../x", *TINY], work)
+    p = run_here("workbench", ["-m", "sweep_name=../../x", *TINY], work, monkeypatch, capfd)
     assert_one_sentence(p, match="sweep_name must be a plain name")
-    p = run_cli("workbench", ["-m", "model.name=../../../x", *TINY], work)
+    p = run_here("workbench", ["-m", "model.name=../../../x", *TINY], work, monkeypatch, capfd)
     assert p.returncode == 0, p.stderr[-3000:]
     inside = work / "exp" / "sweeps" / "adhoc"
     (job,) = [d.name for d in next(inside.iterdir()).iterdir() if d.is_dir()]

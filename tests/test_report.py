@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import pytest
 import xarray as xr
+from inprocess import run_main_once
 
 from workbench.report import tables as T
 from workbench.report.document import Document, Table
@@ -46,13 +47,19 @@ def report(args, exp, capfd, monkeypatch):
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    """A rank sweep (3, 6) over S1 and S6 (Table 4's) on 10 s segments, plus the analyses."""
+    """A rank sweep (3, 6) over S1 and S6 (Table 4's) on 10 s segments, plus the analyses.
+
+    The sweep runs as ``main()`` in this process (tests/inprocess.py); the report is built by
+    the command (``built``).
+    """
+    from workbench.__main__ import main
+
     exp = tmp_path_factory.mktemp("report") / "exp"
-    p = run(
-        ["-m", "job=analysis,estimate", "model.rank=3,6", "case=list", "case.samples=[S1,S6]"]
-        + ["case.segment_s=10", "analysis.rank_window=DLC2@1600-1610", "analysis.rank_seeds=2"],
-        exp,
-    )
+    exp.mkdir()
+    args = ["-m", "job=analysis,estimate", "model.rank=3,6", "case=list", "case.samples=[S1,S6]"]
+    args += ["case.segment_s=10", "analysis.rank_window=DLC2@1600-1610", "analysis.rank_seeds=2"]
+    env = {"WORKBENCH_EXPERIMENTS_DIR": str(exp)}
+    p = run_main_once(main, "workbench", args, exp.parent, **env)
     assert p.returncode == 0, p.stderr
     (sweep,) = (exp / "sweeps" / "adhoc").iterdir()
     analyses = sorted(sweep.glob("analysis_*.nc"))

@@ -1,4 +1,9 @@
-"""Optuna studies (python -m workbench.tune): resume, export, workers, bad search spaces."""
+"""Optuna studies (python -m workbench.tune): resume, export, workers, bad search spaces.
+
+The studies run as ``main()`` in this process (tests/inprocess.py) where the process boundary is
+not the point; the two workers on one journal are processes, and
+tests/test_reliability_tune.py runs the command (kills, faults, races).
+"""
 
 from __future__ import annotations
 
@@ -11,16 +16,19 @@ import optuna
 import pytest
 import xarray as xr
 from hydra import compose, initialize_config_dir
-from inprocess import run_main
+from inprocess import run_main, run_main_once
 
 from workbench.config import conf_dir
 from workbench.errors import ConfigError
 from workbench.tune import parse_space, suggest
 
 TINY = ["case.segment_s=10", "study.train=[S1,S5]", "study.test=[S2,S6]", "study.chunk=1"]
+#: One training and one test sample, where the scores themselves are not what is checked.
+ONE = ["case.segment_s=10", "study.train=[S1]", "study.test=[S2]", "study.chunk=1"]
 
 
 def tune(args, exp, timeout=600):
+    """``python -m workbench.tune ARGS`` as a command."""
     env = dict(os.environ, WORKBENCH_EXPERIMENTS_DIR=str(exp))
     return subprocess.run(
         [sys.executable, "-m", "workbench.tune", *args],
@@ -32,6 +40,15 @@ def tune(args, exp, timeout=600):
     )
 
 
+def tune_here(args, exp):
+    """``python -m workbench.tune ARGS`` as ``main()`` in this process."""
+    from workbench.tune.__main__ import main
+
+    exp.mkdir(parents=True, exist_ok=True)
+    env = {"WORKBENCH_EXPERIMENTS_DIR": str(exp)}
+    return run_main_once(main, "workbench.tune", args, exp.parent, **env)
+
+
 def composed(overrides=(), name="tune"):
     with initialize_config_dir(config_dir=conf_dir(), version_base="1.3"):
         return compose(config_name=name, overrides=list(overrides))
@@ -40,10 +57,10 @@ def composed(overrides=(), name="tune"):
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     exp = tmp_path_factory.mktemp("tune") / "exp"
-    first = tune(["study.name=s", "study.n_trials=5", *TINY, "study.plots=false"], exp)
+    first = tune_here(["study.name=s", "study.n_trials=5", *TINY, "study.plots=false"], exp)
     assert first.returncode == 0, first.stderr
     ds5 = xr.load_dataset(exp / "studies" / "s" / "trials.nc")
-    second = tune(["study.name=s", "study.n_trials=8", *TINY], exp)
+    second = tune_here(["study.name=s", "study.n_trials=8", *TINY], exp)
     assert second.returncode == 0, second.stderr
     return exp, first, second, ds5
 
@@ -65,7 +82,7 @@ def test_a_study_runs_and_a_restart_continues_its_trial_count(study):
     assert ds["overrides"].values[0].startswith("filter.alpha=0.05 filter.rho=0.95 ")
 
 
-def test_export_has_the_trials_metrics_and_held_out_numbers(study):
+def test_export_has_the_trials_metrics_and_held_out_numbers(study, monkeypatch, capfd):
     exp, first, second, _ = study
     folder = exp / "studies" / "s"
     ds = xr.load_dataset(folder / "trials.nc")
@@ -119,15 +136,11 @@ def test_export_has_the_trials_metrics_and_held_out_numbers(study):
         assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     tuned = exp / "studies" / "conf"
     assert (tuned / "filter" / "tuned_s.yaml").exists()
-    env = dict(os.environ, WORKBENCH_EXPERIMENTS_DIR=str(exp))
-    p = subprocess.run(
-        [sys.executable, "-m", "workbench", "filter=tuned_s", "model=tuned_s", "--cfg", "job"],
-        capture_output=True,
-        text=True,
-        env=env,
-        cwd=exp.parent,
-        timeout=300,
-    )
+    from workbench.__main__ import main
+
+    argv = ["filter=tuned_s", "model=tuned_s", "--cfg", "job"]
+    env = {"WORKBENCH_EXPERIMENTS_DIR": str(exp)}
+    p = run_main(main, "workbench", argv, exp.parent, monkeypatch, capfd, **env)
     assert p.returncode == 0, p.stderr
     for o in overrides:
         key, val = o.split("=")
@@ -158,7 +171,10 @@ def test_a_study_resumed_on_other_data_or_seed_is_refused(study, monkeypatch, ca
     assert len(s.trials) == 8  # nothing was added to it
 
 
+@pytest.mark.slow
 def test_two_workers_on_one_journal_produce_distinct_trials(tmp_path):
+    # two worker processes (the joblib launcher) on one journal: the command, one training
+    # sample (what is checked is which worker made which trial, not the scores)
     exp = tmp_path / "exp"
     p = tune(
         [
@@ -168,9 +184,8 @@ def test_two_workers_on_one_journal_produce_distinct_trials(tmp_path):
             "study.storage=journal",
             "study.name=j",
             "study.n_trials=4",
-            *TINY,
+            *ONE,
             "study.plots=false",
-            "study.test=[S2]",
         ],
         exp,
     )
@@ -184,7 +199,8 @@ def test_two_workers_on_one_journal_produce_distinct_trials(tmp_path):
 
 def test_two_objectives_export_the_pareto_front(tmp_path):
     exp = tmp_path / "exp"
-    p = tune(["study=pareto", "study.name=p", "study.n_trials=4", *TINY, "study.test=[S2]"], exp)
+    args = ["study=pareto", "study.name=p", "study.n_trials=4", *TINY, "study.test=[S2]"]
+    p = tune_here(args, exp)
     assert p.returncode == 0, p.stderr
     ds = xr.load_dataset(exp / "studies" / "p" / "trials.nc")
     assert {"objective_rmse", "objective_refreshes", "pareto"} <= set(ds.data_vars)

@@ -1,4 +1,8 @@
-"""The Hydra workbench: config groups, sweeps, job files, collect, resume, launchers, registry."""
+"""The Hydra workbench: config groups, sweeps, job files, collect, resume, launchers, registry.
+
+Sweeps run as ``main()`` in this process (tests/inprocess.py) unless processes are the point:
+a sweep killed mid-way, the joblib and submitit launchers, two sweeps started together.
+"""
 
 from __future__ import annotations
 
@@ -16,7 +20,7 @@ import xarray as xr
 from hydra import compose, initialize_config_dir
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
-from inprocess import run_main
+from inprocess import run_main, run_main_once
 
 from workbench.__main__ import _conf_dir, estimation_config_from_cfg, samples_from_cfg
 from workbench.results import combine, job_dirs
@@ -28,6 +32,9 @@ GROUPS = {
 }
 # tiny jobs: one sample, a 10 s analysis segment
 TINY = ["case.segment_s=10"]
+# where the launching and resuming are the point, not the estimators: the data-driven filters
+# only (no physics-model or naive baselines beside them)
+LEAN = [*TINY, "baseline.physics=false", "baseline.naive=false"]
 
 
 def wb(args, exp, *, module="workbench", cwd=None, timeout=600, popen=False):
@@ -46,6 +53,21 @@ def wb(args, exp, *, module="workbench", cwd=None, timeout=600, popen=False):
     return subprocess.run(
         cmd, capture_output=True, text=True, env=env, cwd=cwd or exp.parent, timeout=timeout
     )
+
+
+def wb_here(args, exp, monkeypatch=None, capfd=None, *, module="workbench"):
+    """``python -m workbench ARGS`` (or ``module``) as ``main()`` in this process.
+
+    With the test's ``monkeypatch`` and ``capfd`` (fd-level output), without them in a module
+    fixture (Python-level output).
+    """
+    import importlib
+
+    main = importlib.import_module(f"{module}.__main__" if module == "workbench" else module).main
+    env = {"WORKBENCH_EXPERIMENTS_DIR": str(exp)}
+    if monkeypatch is None:
+        return run_main_once(main, module, args, exp.parent, **env)
+    return run_main(main, module, args, exp.parent, monkeypatch, capfd, **env)
 
 
 def composed(overrides, hydra=False):
@@ -136,7 +158,7 @@ def test_sample_selection_of_the_case_group():
 @pytest.fixture(scope="module")
 def tiny_sweep(tmp_path_factory):
     exp = tmp_path_factory.mktemp("tiny") / "exp"
-    p = wb(["+sweep=rank", "model.rank=3,6", *TINY], exp)
+    p = wb_here(["+sweep=rank", "model.rank=3,6", *TINY], exp)
     assert p.returncode == 0, p.stderr
     (sweep_dir,) = (exp / "sweeps" / "rank").iterdir()
     return exp, sweep_dir, p
@@ -215,9 +237,12 @@ def test_registry_cli(tiny_sweep, monkeypatch, capfd):
     assert p.returncode == 2 and p.stderr.startswith("error: no run matches")
 
 
-def test_a_sweep_killed_mid_way_resumes_to_identical_results(tmp_path):
+@pytest.mark.slow
+def test_a_sweep_killed_mid_way_resumes_to_identical_results(tmp_path, monkeypatch, capfd):
+    # the killed sweep is a process (its group is killed); the resumed and the fresh sweep
+    # run in this process
     exp = tmp_path / "exp"
-    args = ["-m", "model.rank=3,6,8", "case.segment_s=10"]
+    args = ["-m", "model.rank=3,6,8", *LEAN]
     proc = wb([*args, "hydra.sweep.dir=" + str(tmp_path / "killed")], exp, popen=True)
     deadline = time.time() + 300
     while time.time() < deadline:
@@ -230,9 +255,10 @@ def test_a_sweep_killed_mid_way_resumes_to_identical_results(tmp_path):
     n_done = len([d for d in job_dirs(tmp_path / "killed") if (d / "result.nc").exists()])
     assert 1 <= n_done < 3, "the sweep must be killed mid-way"
     assert not (tmp_path / "killed" / "results.nc").exists()
-    rerun = wb([*args, "hydra.sweep.dir=" + str(tmp_path / "rerun")], exp)
+    rerun = wb_here([*args, "hydra.sweep.dir=" + str(tmp_path / "rerun")], exp, monkeypatch, capfd)
     assert rerun.returncode == 0, rerun.stderr
-    fresh = wb([*args, "resume=false", "hydra.sweep.dir=" + str(tmp_path / "fresh")], exp)
+    fresh_args = [*args, "resume=false", "hydra.sweep.dir=" + str(tmp_path / "fresh")]
+    fresh = wb_here(fresh_args, exp, monkeypatch, capfd)
     assert fresh.returncode == 0, fresh.stderr
     a = xr.load_dataset(tmp_path / "rerun" / "results.nc")
     b = xr.load_dataset(tmp_path / "fresh" / "results.nc")
@@ -247,9 +273,9 @@ def test_a_sweep_killed_mid_way_resumes_to_identical_results(tmp_path):
     assert list(b["run_served_from"].values.ravel()) == [""] * 3
 
 
-def test_failed_jobs_are_recorded_not_missing(tmp_path):
+def test_failed_jobs_are_recorded_not_missing(tmp_path, monkeypatch, capfd):
     exp = tmp_path / "exp"
-    p = wb(["-m", "model.window=5,100", "model.rank=6", *TINY], exp)
+    p = wb_here(["-m", "model.window=5,100", "model.rank=6", *TINY], exp, monkeypatch, capfd)
     assert p.returncode == 2  # a job failed on bad input
     assert "must be an integer larger than the rank" in p.stdout + p.stderr
     (sweep_dir,) = (exp / "sweeps" / "adhoc").iterdir()
@@ -263,9 +289,9 @@ def test_failed_jobs_are_recorded_not_missing(tmp_path):
     assert ds.attrs["jobs_failed"] == 1
 
 
-def test_matrix_style_jobs_combine_along_sample(tmp_path):
+def test_matrix_style_jobs_combine_along_sample(tmp_path, monkeypatch, capfd):
     exp = tmp_path / "exp"
-    p = wb(["-m", "case.samples=S1,S5", "series=none", *TINY], exp)
+    p = wb_here(["-m", "case.samples=S1,S5", "series=none", *TINY], exp, monkeypatch, capfd)
     assert p.returncode == 0, p.stderr
     (sweep_dir,) = (exp / "sweeps" / "adhoc").iterdir()
     ds = xr.load_dataset(sweep_dir / "results.nc")
@@ -274,9 +300,10 @@ def test_matrix_style_jobs_combine_along_sample(tmp_path):
     assert "estimate" not in ds  # series=none
 
 
+@pytest.mark.slow
 def test_joblib_launcher_runs_two_workers(tmp_path):
     exp = tmp_path / "exp"
-    p = wb(["+sweep=rank", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", *TINY], exp)
+    p = wb(["+sweep=rank", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", *LEAN], exp)
     assert p.returncode == 0, p.stderr
     (sweep_dir,) = (exp / "sweeps" / "rank").iterdir()
     runs = [json.loads((d / "run.json").read_text()) for d in job_dirs(sweep_dir)]
@@ -286,10 +313,11 @@ def test_joblib_launcher_runs_two_workers(tmp_path):
     assert list(ds["model_rank"].values) == [3, 4, 6, 8]
 
 
+@pytest.mark.slow
 def test_submitit_launcher_path_runs_locally(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     exp = tmp_path / "exp"
-    p = wb(["-m", "model.rank=3,6", "hydra/launcher=submitit_local", *TINY], exp)
+    p = wb(["-m", "model.rank=3,6", "hydra/launcher=submitit_local", *LEAN], exp)
     assert p.returncode == 0, p.stderr
     (sweep_dir,) = (exp / "sweeps" / "adhoc").iterdir()
     assert xr.load_dataset(sweep_dir / "results.nc").sizes["model_rank"] == 2
@@ -297,7 +325,7 @@ def test_submitit_launcher_path_runs_locally(tmp_path):
 
 def test_two_sweeps_started_in_the_same_second_do_not_collide(tmp_path):
     exp = tmp_path / "exp"
-    procs = [wb(["-m", "model.rank=6", *TINY], exp, popen=True) for _ in range(2)]
+    procs = [wb(["-m", "model.rank=6", *LEAN], exp, popen=True) for _ in range(2)]
     for pr in procs:
         pr.wait(timeout=600)
         assert pr.returncode == 0, pr.stderr.read()
@@ -342,12 +370,12 @@ def test_combine_needs_job_files(tmp_path):
         combine(tmp_path)
 
 
-def test_analysis_jobs_are_written_beside_the_combined_results(tmp_path):
+@pytest.mark.slow
+def test_analysis_jobs_are_written_beside_the_combined_results(tmp_path, monkeypatch, capfd):
     exp = tmp_path / "exp"
     short = ["analysis.rank_window=DLC2@1600-1606", "analysis.rank_seeds=1"]
-    p = wb(
-        ["-m", "job=analysis,estimate", "filter=kf,sage_husa", "series=none", *TINY, *short], exp
-    )
+    args = ["-m", "job=analysis,estimate", "filter=kf,sage_husa", "series=none", *TINY, *short]
+    p = wb_here(args, exp, monkeypatch, capfd)
     assert p.returncode == 0, p.stderr
     (sweep_dir,) = (exp / "sweeps" / "adhoc").iterdir()
     ds = xr.load_dataset(sweep_dir / "results.nc")
@@ -366,7 +394,7 @@ def test_analysis_jobs_are_written_beside_the_combined_results(tmp_path):
     assert an.attrs["rw_sample"] == "DLC2@1600-1606" and an.attrs["rw_primary"] == "kf"
     assert (an["rw_rmse"].sel(rw_estimator="kf") < an["rw_rmse"].sel(rw_estimator="measure")).all()
     job = next(d for d in job_dirs(sweep_dir) if "job=analysis" in d.name)
-    shown = wb(["show", str(job)], exp, module="workbench.runs")
+    shown = wb_here(["show", str(job)], exp, monkeypatch, capfd, module="workbench.runs")
     assert shown.returncode == 0 and "paper analyses (DLC1, DLC2)" in shown.stdout, shown.stderr
 
 
