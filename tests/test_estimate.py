@@ -110,7 +110,8 @@ def test_batched_samples_equal_single_runs(s5):
 
 
 def test_protocols_are_recorded_and_truth_is_labelled_optimistic():
-    cfg = EstimationConfig(protocol="truth", keep_series=False)
+    # the data-driven filters only: the physics-model and naive baselines do not use the protocol
+    cfg = EstimationConfig(protocol="truth", keep_series=False, physics=False, naive=False)
     ds = estimate("S6", cfg)
     assert ds.attrs["protocol"] == "truth" and "optimistic" in ds.attrs["protocol_note"]
     assert "estimate" not in ds and "rmse" in ds
@@ -119,7 +120,8 @@ def test_protocols_are_recorded_and_truth_is_labelled_optimistic():
 
 
 def test_threshold_refresh_refreshes_less_than_every_step():
-    cfg = EstimationConfig(window=WindowConfig(refresh="threshold"), keep_series=False)
+    window = WindowConfig(refresh="threshold")
+    cfg = EstimationConfig(window=window, keep_series=False, physics=False, naive=False)
     ds = estimate("S5", cfg)
     n = ds["refresh_count"].sel(sample="S5", estimator="astkf").item()
     assert 0 < n < 1600
@@ -136,11 +138,8 @@ def test_partial_sensor_layout_estimates_unmeasured_states():
         "PtfmRoll",
         "PtfmYaw",
     )  # displacements only; rates unmeasured
-    ds = estimate(
-        "S26",
-        EstimationConfig(protocol="truth", keep_series=False),
-        sensors=SensorModel(layout=layout),
-    )
+    cfg = EstimationConfig(protocol="truth", keep_series=False, physics=False, naive=False)
+    ds = estimate("S26", cfg, sensors=SensorModel(layout=layout))
     r = ds["rmse"].sel(sample="S26", estimator="kf")
     rates = [v for v in ds["variable"].values if v.endswith("_dot")]
     assert np.all(np.isnan(ds["rmse"].sel(sample="S26", estimator="measure", variable=rates)))
@@ -191,7 +190,12 @@ def test_reduced_coordinates_at_full_rank_equal_full_coordinates(refresh, protoc
     # ones did 150-426 times over 40 s); 15 s segments: 600 steps are enough to show it
     window = WindowConfig(rank=16, refresh=refresh, every_n=40)
     cfg = EstimationConfig(
-        protocol=protocol, window=window, keep_series=False, physics=False, segment_s=15.0
+        protocol=protocol,
+        window=window,
+        keep_series=False,
+        physics=False,
+        naive=False,
+        segment_s=15.0,
     )
     full = estimate("S13", cfg)
     red = estimate("S13", dataclasses.replace(cfg, coordinates="reduced"))
@@ -205,14 +209,15 @@ def test_reduced_coordinates_at_full_rank_equal_full_coordinates(refresh, protoc
 
 
 def test_reduced_coordinates_at_rank_6_run_and_stay_in_the_subspace():
-    ds = estimate("S5", EstimationConfig(coordinates="reduced"))
+    ds = estimate("S5", EstimationConfig(coordinates="reduced", physics=False, naive=False))
     assert np.all(np.isfinite(ds["rmse"].values[:, 1:]))
     assert '"coordinates": "reduced"' in ds.attrs["settings"]
 
 
 def test_fixed_model_never_refreshes_and_fails_under_stochastic_conditions(s5):
+    window = WindowConfig(length=600, refresh="never")
     cfg = EstimationConfig(
-        window=WindowConfig(length=600, refresh="never"), history_s=20.0, keep_series=False
+        window=window, history_s=20.0, keep_series=False, physics=False, naive=False
     )
     ds = estimate("S5", cfg)
     assert (ds["refresh_count"].sel(sample="S5").sel(estimator=["kf", "astkf"]) == 0).all()
@@ -227,7 +232,9 @@ def test_plain_dmd_withholds_the_inputs():
     from workbench.models.source import RefreshPolicy
     from workbench.models.windowed_source import WindowedSource
 
-    cfg = EstimationConfig(window=WindowConfig(control=False), keep_series=False, physics=False)
+    cfg = EstimationConfig(
+        window=WindowConfig(control=False), keep_series=False, physics=False, naive=False
+    )
     prep = prepare("S5", history_s=20.0)
     src = WindowedSource(
         prep.ys[None],
@@ -290,7 +297,9 @@ def test_the_offline_protocol_trains_before_the_stretch_and_runs_with_few_sensor
     from workbench.estimate.core import _training_stretch
 
     layout = ("PtfmSurge", "PtfmHeave", "PtfmPitch", "PtfmSway", "PtfmRoll", "PtfmYaw", "RotSpeed")
-    cfg = EstimationConfig(protocol="offline", keep_series=False, physics=False, segment_s=10.0)
+    cfg = EstimationConfig(
+        protocol="offline", keep_series=False, physics=False, naive=False, segment_s=10.0
+    )
     ds = estimate("S5", cfg, sensors=SensorModel(layout=layout))
     assert ds.attrs["protocol"] == "offline" and "commissioning" in ds.attrs["protocol_note"]
     assert (ds["refresh_count"].sel(sample="S5", estimator=["kf", "astkf"]) == 0).all()
