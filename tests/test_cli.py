@@ -85,8 +85,17 @@ def test_truth_protocol_is_labelled_optimistic(tmp_path, monkeypatch, capfd):
         (["sensors.layout=[PtfmHeve]"], "unknown state 'PtfmHeve'"),
     ],
 )
-def test_bad_input_exits_2_with_one_sentence(tmp_path, args, msg):
-    p = run(args, tmp_path)
+def test_bad_input_exits_2_with_one_sentence(tmp_path, args, msg, monkeypatch, capfd):
+    # main() in this process; the next test runs one of them as the command
+    p = run_here(args, tmp_path, monkeypatch, capfd)
+    assert_one_line_error(p, msg)
+
+
+def test_bad_input_exits_2_with_one_sentence_from_the_command(tmp_path):
+    assert_one_line_error(run(["case.samples=S99"], tmp_path), "unknown sample 'S99'")
+
+
+def assert_one_line_error(p, msg):
     assert p.returncode == 2, (p.stdout, p.stderr)
     lines = [ln for ln in p.stderr.strip().splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and msg in lines[0], p.stderr
