@@ -7,7 +7,9 @@ values, bit for bit, as those of the same study run without a fault. Trial numbe
 the abandoned trials; times and owners differ.
 
 The command-line runs are the slow part: the module fixture ``runs`` starts them all, two at a
-time (:data:`JOBS`), and the tests check their outcomes.
+time (:data:`JOBS`), and the tests check their outcomes. The runs without a fault (the reference
+study, the resumption after the last fault, the unbeaten study, the refused name) run as
+``main()`` in this process (tests/inprocess.py, :data:`HERE`) before and after them.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import optuna
 import pytest
 import xarray as xr
 from faults import assert_one_sentence, cli_env, run_cli
+from inprocess import run_main_once
 
 from workbench.errors import StorageError
 
@@ -32,23 +35,35 @@ ONE = ["study.n_trials=1", "case.segment_s=10", "study.train=[S1]", "study.test=
 ONE += ["study.chunk=1", "study.plots=false"]
 COMPARED = ("state", "ordinal", "sampler_seed", "overrides", "objective_rmse")
 COMPARED += ("rmse_train_sample", "intermediate", "defaults")
-#: One study run again and again, each time stopped by another fault, then resumed.
+#: One study run again and again, each time stopped by another fault, then resumed (the
+#: resumption, without a fault, in this process: :func:`_resumed`).
 FAULTS = [
     "kill:optuna.study._optimize._run_trial:2",  # SIGKILL between trials 0 and 1
     "interrupt:workbench.tune.study.evaluate:1",  # Ctrl-C as trial 1 starts its evaluation
     "sqlite:full:12",  # SQLite finds the disk full while trial 1 records its parameters
     "kill:workbench.estimate.estimate:4",  # SIGKILL in trial 2, after its first sample
-    "",
 ]
 DAMAGED_DB = b"SQLite format 3\x00" + b"\x07" * 3000
+
+
+def tune_here(args, tmp):
+    """``run_cli("workbench.tune", args, tmp)`` without a fault, as ``main()`` here."""
+    from workbench.tune.__main__ import main
+
+    env = {"WORKBENCH_EXPERIMENTS_DIR": str(tmp / "exp")}
+    return run_main_once(main, "workbench.tune", args, tmp, **env)
 
 
 def _faults(tmp):
     return [run_cli("workbench.tune", STUDY, tmp, fault=f) for f in FAULTS]
 
 
+def _resumed(tmp):
+    return tune_here(STUDY, tmp)
+
+
 def _reference(tmp):
-    return run_cli("workbench.tune", STUDY, tmp)
+    return tune_here(STUDY, tmp)
 
 
 def _unbeaten(tmp):
@@ -60,7 +75,7 @@ def _unbeaten(tmp):
         "# Tuned by `python -m workbench.tune` (study d, trial 7, then).\n"
     )
     (conf / "model" / "tuned_d.yaml").write_text("# written by hand\nname: mine\n")
-    return run_cli("workbench.tune", ["study.name=d", *ONE], tmp)
+    return tune_here(["study.name=d", *ONE], tmp)
 
 
 def _read_only_export(tmp):
@@ -76,27 +91,30 @@ def _damaged_db(tmp):
 
 
 def _path_like_name(tmp):
-    return run_cli("workbench.tune", ["study.name=../../x", *ONE], tmp)
+    return tune_here(["study.name=../../x", *ONE], tmp)
 
 
 #: The command-line runs of this file, by name (each gets its own folder).
 JOBS = {
     "faults": _faults,
-    "reference": _reference,
-    "unbeaten": _unbeaten,
     "read_only_export": _read_only_export,
     "damaged_db": _damaged_db,
-    "path_like_name": _path_like_name,
 }
+#: The runs without a fault, in this process, one at a time.
+HERE = {"reference": _reference, "unbeaten": _unbeaten, "path_like_name": _path_like_name}
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """Name -> (its folder, its outcome) of every job in :data:`JOBS`, two at a time."""
-    tmps = {name: tmp_path_factory.mktemp(name) for name in JOBS}
+    """Name -> (its folder, its outcome) of every job in :data:`JOBS` (two at a time) and
+    :data:`HERE`; ``faults`` ends with the resumption after its last fault."""
+    tmps = {name: tmp_path_factory.mktemp(name) for name in [*HERE, *JOBS]}
+    out = {name: (tmps[name], job(tmps[name])) for name, job in HERE.items()}
     with ThreadPoolExecutor(2) as pool:
         futures = {name: pool.submit(job, tmps[name]) for name, job in JOBS.items()}
-        return {name: (tmps[name], f.result()) for name, f in futures.items()}
+        out.update({name: (tmps[name], f.result()) for name, f in futures.items()})
+    out["faults"] = (tmps["faults"], [*out["faults"][1], _resumed(tmps["faults"])])
+    return out
 
 
 def counting(folder):
