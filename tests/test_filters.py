@@ -217,30 +217,32 @@ def test_a_correctly_specified_kf_covers_95_percent_and_its_nees_is_chi_square()
     a, b = system(n=4, m=1, seed=3)
     q, r = 0.05 * np.eye(4), 0.2 * np.eye(4)
     x, y, u = simulate(a, b, q, r, 20_000, seed=5)
+    # two runs on the same record in one batch: told the true Q, and a 10 times smaller one
+    res = run_filters(
+        y[None],
+        u[None],
+        np.eye(4),
+        [PRESETS["kf"]] * 2,
+        FixedModel(a, b),
+        x0=np.zeros((2, 4)),
+        p0=np.stack([np.eye(4)] * 2),
+        q0=np.stack([q, 0.1 * q]),
+        r0=np.stack([r] * 2),
+        start=1,
+        dt=0.025,
+        rows=np.zeros(2, int),
+        truth=x[None],
+    )
 
-    def kf(q_told):
-        res = run_filters(
-            y[None],
-            u[None],
-            np.eye(4),
-            [PRESETS["kf"]],
-            FixedModel(a, b),
-            x0=np.zeros((1, 4)),
-            p0=np.eye(4)[None],
-            q0=q_told[None],
-            r0=r[None],
-            start=1,
-            dt=0.025,
-            truth=x[None],
-        )
+    def kf(i):
         # index j of the per-step outputs is step j (first = start - 1); skip the transient
-        err, sd = x[200:] - res.x_post[0, 200:], np.sqrt(res.p_diag[0, 200:])
-        return np.mean(np.abs(err) <= 2 * sd), res.nees[0, 200:]
+        err, sd = x[200:] - res.x_post[i, 200:], np.sqrt(res.p_diag[i, 200:])
+        return np.mean(np.abs(err) <= 2 * sd), res.nees[i, 200:]
 
-    cover, nees = kf(q)
+    cover, nees = kf(0)
     assert abs(cover - 0.954) < 0.03, cover
     assert abs(nees.mean() / 4 - 1) < 0.05  # chi-square with 4 degrees of freedom
     assert abs(np.mean(nees > chi2.ppf(0.95, 4)) - 0.05) < 0.01
     # the same filter told a 10 times smaller Q is over-confident: coverage falls, NEES rises
-    cover, nees = kf(0.1 * q)
+    cover, nees = kf(1)
     assert cover < 0.9 and np.mean(nees) / 4 > 1.5

@@ -84,7 +84,7 @@ def test_physics_kf_is_an_estimator_of_every_comparison():
     ds = estimate("S13", EstimationConfig(keep_series=False))
     assert "physics_kf" in ds["estimator"].values
     assert float(ds["ratio_to_measure"].sel(sample="S13", estimator="physics_kf")) < 0.3
-    off = estimate("S13", EstimationConfig(keep_series=False, physics=False))
+    off = estimate("S13", EstimationConfig(keep_series=False, physics=False, segment_s=10.0))
     assert "physics_kf" not in off["estimator"].values
 
 

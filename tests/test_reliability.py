@@ -25,6 +25,8 @@ from workbench.fsio import atomic_write, safe_name, write_json_atomic
 from workbench.results import combine, config_hash, execute, store_path
 
 TINY = ["case.segment_s=10"]
+# where the writes are the point, not the estimators: no physics-model or naive baselines
+LEAN = [*TINY, "baseline.physics=false", "baseline.naive=false"]
 
 
 def _readable(exp) -> None:
@@ -80,9 +82,9 @@ def test_partial_sensing_prints_no_absurd_number(tmp_path, monkeypatch, capfd):
 # ------------------------------------------------------------------ storage faults
 def test_a_run_on_a_full_disk_says_so_and_keeps_what_was_there(tmp_path, monkeypatch, capfd):
     exp = tmp_path / "exp"
-    assert run_here("workbench", TINY, tmp_path, monkeypatch, capfd).returncode == 0
+    assert run_here("workbench", LEAN, tmp_path, monkeypatch, capfd).returncode == 0
     before = snapshot(exp)
-    p = run_cli("workbench", [*TINY, "resume=false"], tmp_path, fault="enospc_on:*/.result.nc.*")
+    p = run_cli("workbench", [*LEAN, "resume=false"], tmp_path, fault="enospc_on:*/.result.nc.*")
     assert_one_sentence(p, match="the disk is full")
     assert "result.nc" in p.stderr
     after = snapshot(exp)
@@ -101,7 +103,7 @@ def test_a_read_only_experiments_folder_gives_one_sentence(tmp_path):
 
 def test_a_sweep_that_fills_the_disk_stops_and_resumes(tmp_path, monkeypatch, capfd):
     exp = tmp_path / "exp"
-    args = ["-m", "model.rank=3,4", *TINY]
+    args = ["-m", "model.rank=3,4", *LEAN]
     p = run_cli("workbench", args, tmp_path, fault="enospc_on:*/1_*/.result.nc.*")
     assert_one_sentence(p, match="the disk is full")
     (sweep,) = (exp / "sweeps" / "adhoc").iterdir()
@@ -141,11 +143,11 @@ def test_writes_leave_no_temporary_file_and_name_the_destination(tmp_path, monke
 def test_a_run_killed_at_any_write_leaves_only_whole_files(tmp_path, monkeypatch, capfd):
     exp = tmp_path / "exp"
     for where in ("to_netcdf:1", "replaced:1", "replaced:2"):  # in, after result.nc, store
-        p = run_cli("workbench", TINY, tmp_path, fault=f"kill:{where}")
+        p = run_cli("workbench", LEAN, tmp_path, fault=f"kill:{where}")
         assert p.returncode == -9, p.stderr[-2000:]
         _readable(exp)
     assert not list(exp.rglob("run.json"))  # no job was recorded as done
-    p = run_here("workbench", TINY, tmp_path, monkeypatch, capfd)
+    p = run_here("workbench", LEAN, tmp_path, monkeypatch, capfd)
     assert p.returncode == 0, p.stderr[-3000:]
     assert len(list(exp.rglob("run.json"))) == 1
 
