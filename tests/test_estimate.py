@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -109,7 +110,8 @@ def test_batched_samples_equal_single_runs(s5):
 
 
 def test_protocols_are_recorded_and_truth_is_labelled_optimistic():
-    cfg = EstimationConfig(protocol="truth", keep_series=False)
+    # the data-driven filters only: the physics-model and naive baselines do not use the protocol
+    cfg = EstimationConfig(protocol="truth", keep_series=False, baseline=BaselineSettings.none())
     ds = estimate("S6", cfg)
     assert ds.attrs["protocol"] == "truth" and "optimistic" in ds.attrs["protocol_note"]
     assert "estimate" not in ds and "rmse" in ds
@@ -118,7 +120,8 @@ def test_protocols_are_recorded_and_truth_is_labelled_optimistic():
 
 
 def test_threshold_refresh_refreshes_less_than_every_step():
-    cfg = EstimationConfig(model=WindowConfig(refresh="threshold"), keep_series=False)
+    window = WindowConfig(refresh="threshold")
+    cfg = EstimationConfig(model=window, keep_series=False, baseline=BaselineSettings.none())
     ds = estimate("S5", cfg)
     n = ds["refresh_count"].sel(sample="S5", estimator="astkf").item()
     assert 0 < n < 1600
@@ -135,11 +138,8 @@ def test_partial_sensor_layout_estimates_unmeasured_states():
         "PtfmRoll",
         "PtfmYaw",
     )  # displacements only; rates unmeasured
-    ds = estimate(
-        "S26",
-        EstimationConfig(protocol="truth", keep_series=False),
-        sensors=SensorModel(layout=layout),
-    )
+    cfg = EstimationConfig(protocol="truth", keep_series=False, baseline=BaselineSettings.none())
+    ds = estimate("S26", cfg, sensors=SensorModel(layout=layout))
     r = ds["rmse"].sel(sample="S26", estimator="kf")
     rates = [v for v in ds["variable"].values if v.endswith("_dot")]
     assert np.all(np.isnan(ds["rmse"].sel(sample="S26", estimator="measure", variable=rates)))
@@ -193,7 +193,7 @@ def test_reduced_coordinates_at_full_rank_equal_full_coordinates(refresh, protoc
         protocol=protocol,
         model=window,
         keep_series=False,
-        baseline=BaselineSettings(physics=False),
+        baseline=BaselineSettings.none(),
         segment_s=15.0,
     )
     full = estimate("S13", cfg)
@@ -208,14 +208,15 @@ def test_reduced_coordinates_at_full_rank_equal_full_coordinates(refresh, protoc
 
 
 def test_reduced_coordinates_at_rank_6_run_and_stay_in_the_subspace():
-    ds = estimate("S5", EstimationConfig(coordinates="reduced"))
+    ds = estimate("S5", EstimationConfig(coordinates="reduced", baseline=BaselineSettings.none()))
     assert np.all(np.isfinite(ds["rmse"].values[:, 1:]))
     assert '"coordinates": "reduced"' in ds.attrs["settings"]
 
 
 def test_fixed_model_never_refreshes_and_fails_under_stochastic_conditions(s5):
+    window = WindowConfig(window=600, refresh="never")
     cfg = EstimationConfig(
-        model=WindowConfig(window=600, refresh="never"), history_s=20.0, keep_series=False
+        model=window, history_s=20.0, keep_series=False, baseline=BaselineSettings.none()
     )
     ds = estimate("S5", cfg)
     assert (ds["refresh_count"].sel(sample="S5").sel(estimator=["kf", "astkf"]) == 0).all()
@@ -231,9 +232,7 @@ def test_plain_dmd_withholds_the_inputs():
     from workbench.models.windowed_source import WindowedSource
 
     cfg = EstimationConfig(
-        model=WindowConfig(control=False),
-        keep_series=False,
-        baseline=BaselineSettings(physics=False),
+        model=WindowConfig(control=False), keep_series=False, baseline=BaselineSettings.none()
     )
     prep = prepare("S5", history_s=20.0)
     src = WindowedSource(
@@ -252,19 +251,20 @@ def test_plain_dmd_withholds_the_inputs():
 
 
 def test_delay_embedding_estimates_the_current_block():
-    base = EstimationConfig(keep_series=False, baseline=BaselineSettings(physics=False))
     emb = EstimationConfig(
         model=WindowConfig(rank=8, delays=2),
         keep_series=False,
         baseline=BaselineSettings(physics=False),
     )
-    a, b = estimate("S5", base), estimate("S5", emb)
+    b = estimate("S5", emb)
     assert b.sizes["variable"] == 16
     r = float(b["ratio_to_measure"].sel(sample="S5", estimator="astkf"))
     assert 0 < r < 0.6 and np.isfinite(b["forecast_error"]).all()
     with pytest.raises(ConfigError, match="delay embedding"):
         EstimationConfig(model=WindowConfig(method="iv", rank=16, window=2000, delays=2))
-    assert a.attrs["settings"] != b.attrs["settings"]
+    # the result records its delay embedding (the settings are the config's, not the default's)
+    assert json.loads(b.attrs["settings"])["model"]["delays"] == 2
+    assert json.loads(b.attrs["settings"]) == json.loads(json.dumps(emb.to_dict(), default=str))
 
 
 def test_uncertainty_is_stored_and_the_measurement_band_covers_95_percent(s5):
@@ -318,10 +318,7 @@ def test_the_offline_protocol_trains_before_the_stretch_and_runs_with_few_sensor
 
     layout = ("PtfmSurge", "PtfmHeave", "PtfmPitch", "PtfmSway", "PtfmRoll", "PtfmYaw", "RotSpeed")
     cfg = EstimationConfig(
-        protocol="offline",
-        keep_series=False,
-        baseline=BaselineSettings(physics=False),
-        segment_s=10.0,
+        protocol="offline", keep_series=False, baseline=BaselineSettings.none(), segment_s=10.0
     )
     ds = estimate("S5", cfg, sensors=SensorModel(layout=layout))
     assert ds.attrs["protocol"] == "offline" and "commissioning" in ds.attrs["protocol_note"]
