@@ -86,6 +86,9 @@ def test_truth_protocol_is_labelled_optimistic(tmp_path, monkeypatch, capfd):
         (["model.rank=six"], "model.rank must be an integer, got 'six'."),
         (["+baseline.oracel=true"], "unknown setting baseline.oracel (did you mean 'oracle'?)"),
         (["protocol.identify_on=???"], "protocol.identify_on has no value (???)"),
+        # Hydra's internals reject these with a plain ValueError / TypeError
+        (["model.input_lags.x=1"], "cannot apply the overrides 'model.input_lags.x=1'"),
+        (["sensors=5"], "cannot apply the overrides 'sensors=5': Config group override"),
     ],
 )
 def test_bad_input_exits_2_with_one_sentence(tmp_path, args, msg, monkeypatch, capfd):
