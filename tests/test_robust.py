@@ -108,3 +108,19 @@ def test_stabilisation_is_recorded_in_the_experiment():
     )
     assert "stabilized_eigs" in ds and int(ds["stabilized_eigs"].sum()) >= 0
     assert '"stabilize": 0.999' in ds.attrs["settings"]
+
+
+@pytest.mark.parametrize("method", ["ls", "iv", "bcls"])
+def test_every_method_drops_an_input_by_the_configured_const_tol(method):
+    """An input that varies by 1e-7 of its size is kept at the default const_tol (1e-9) and
+    dropped (zero B column, flagged) at const_tol=1e-6, on the batched and robust paths alike."""
+    from workbench.models.windowed import identify_stack
+
+    a, b, y, u, r = noisy_system(n=4, m=2, steps=3000)
+    u[1] = 10.0 + 1e-6 * np.sin(np.arange(u.shape[1]))
+    xw, uw = y[None], u[None]
+    for tol, dropped in ((1e-9, False), (1e-6, True)):
+        cfg = WindowConfig(method=method, window=3000, rank=4, const_tol=tol)
+        models = identify_stack(xw, uw, cfg, 0.025, r_diag=r)
+        assert bool(models.dropped[0, 1]) is dropped and not models.dropped[0, 0]
+        assert bool(np.all(models.B[0, :, 1] == 0)) is dropped

@@ -111,25 +111,25 @@ class DMDcModel:
 
 
 def constant_inputs(u: np.ndarray, const_tol: float = 1e-9) -> np.ndarray:
-    """Flag input rows that are constant over the record.
+    """Flag input rows that are constant over the record (or over each window of a stack).
 
     Parameters
     ----------
     u : numpy.ndarray
-        (m, N) inputs.
+        (m, N) inputs, or (..., m, N) stacks of them (e.g. (K, m, L - 1) windows).
     const_tol : float
         A row is constant when its spread is below ``const_tol`` times its magnitude (at least 1).
 
     Returns
     -------
     numpy.ndarray
-        (m,) bool.
+        (m,) bool, or (..., m) for a stack.
     """
     u = np.atleast_2d(u)
-    if u.shape[1] == 0:
-        return np.zeros(u.shape[0], bool)
-    spread = u.max(axis=1) - u.min(axis=1)
-    scale = np.maximum(1.0, np.abs(u).max(axis=1))
+    if u.shape[-1] == 0:
+        return np.zeros(u.shape[:-1], bool)
+    spread = u.max(axis=-1) - u.min(axis=-1)
+    scale = np.maximum(1.0, np.abs(u).max(axis=-1))
     return spread <= const_tol * scale
 
 

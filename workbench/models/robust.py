@@ -41,7 +41,7 @@ import numpy as np
 
 from workbench.errors import ConfigError, DataError
 from workbench.models._checks import check_dt
-from workbench.models.dmdc import DMDcModel
+from workbench.models.dmdc import DMDcModel, constant_inputs
 
 ROBUST_METHODS = ("bcls", "iv", "tls")
 
@@ -184,6 +184,7 @@ def fit_robust(
     kinematic: bool = False,
     scale: np.ndarray | None = None,
     stabilize_rho: float | None = None,
+    const_tol: float = 1e-9,
 ) -> DMDcModel:
     """Identify x_{k+1} = A x_k + B u_k from a noisy record with a noise-robust estimator.
 
@@ -211,6 +212,9 @@ def fit_robust(
         (n,) channel scales (physical std) for the kinematic rows.
     stabilize_rho : float, optional
         Stabilise the spectrum to this radius.
+    const_tol : float
+        Inputs whose spread is below ``const_tol`` of their magnitude are left out
+        (:func:`~workbench.models.dmdc.constant_inputs`; their B columns are zero).
 
     Returns
     -------
@@ -225,8 +229,7 @@ def fit_robust(
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
         raise DataError("the identification window contains non-finite values.")
     n = x.shape[0]
-    spread = u.max(axis=1) - u.min(axis=1)
-    keep = spread > 1e-9 * np.maximum(1.0, np.abs(u).max(axis=1))
+    keep = ~constant_inputs(u, const_tol)
     theta = _regression(x, u[keep], method, r_diag, rank, iv_lags, tlsq_rank)
     a, b_kept = theta[:, :n], theta[:, n:]
     b = np.zeros((n, u.shape[0]))

@@ -156,7 +156,7 @@ def robust_windows(
         (J, m, L - 1) input windows.
     config : WindowConfig
         Method, rank (projected when below n), ``iv_lags``, ``tlsq_rank``, ``kinematic``,
-        ``stabilize``.
+        ``stabilize``, ``const_tol``.
     dt : float
         Step, s.
     which : numpy.ndarray
@@ -191,6 +191,7 @@ def robust_windows(
             kinematic=config.kinematic,
             scale=None if sc is None else sc[i],
             stabilize_rho=config.stabilize,
+            const_tol=config.const_tol,
         )
         a[i], b[i], dropped[i], moved[i] = fit.A, fit.B, fit.dropped, fit.moved_eigs
     return WindowedModels(

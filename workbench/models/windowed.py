@@ -64,6 +64,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from workbench.errors import ConfigError, DataError
 from workbench.models._checks import as_snapshots, check_dt, check_inputs, check_rank
+from workbench.models.dmdc import constant_inputs
 from workbench.models.window_config import REFRESH, WindowConfig
 from workbench.models.window_models import WindowedModels, robust_extras, robust_windows
 from workbench.models.window_solvers import identify_windows
@@ -281,10 +282,7 @@ class WindowedDMDc:
         xk, _, uw = self._windows(e)
         out = np.empty(e.size)
         for i in range(e.size):
-            keep = ~(
-                np.ptp(uw[i], axis=1)
-                <= self.cfg.const_tol * np.maximum(1.0, np.abs(uw[i]).max(axis=1))
-            )
+            keep = ~constant_inputs(uw[i], self.cfg.const_tol)
             s = np.linalg.svd(np.vstack([xk[i], uw[i][keep]]), compute_uv=False)
             out[i] = s[0] / s[-1] if s[-1] > 0 else np.inf
         return out
@@ -311,19 +309,8 @@ class WindowedDMDc:
         starts = e - (big_l - 1)
         u_views = sliding_window_view(self.u, big_l - 1, axis=1)  # (m, N-L+1, L-1)
         uw = u_views[:, starts]  # (m, K, L-1), small
-        spread = uw.max(axis=2) - uw.min(axis=2)
-        scale = np.maximum(1.0, np.abs(uw).max(axis=2))
-        dropped = (spread <= self.cfg.const_tol * scale).T  # (K, m)
-        k = e.size
-        out = {
-            "A": np.zeros((k, n, n)),
-            "B": np.zeros((k, n, m)),
-            "A_tilde": np.zeros((k, r, r)),
-            "B_tilde": np.zeros((k, r, m)),
-            "U_hat": np.zeros((k, n, r)),
-            "cond": np.zeros(k),
-            "gap": np.zeros(k),
-        }
+        dropped = constant_inputs(uw.transpose(1, 0, 2), self.cfg.const_tol)  # (K, m)
+        out = _Parts.empty(e.size, n, m, r)
         for pattern in np.unique(dropped, axis=0):
             sel = np.nonzero(np.all(dropped == pattern, axis=1))[0]
             keep = ~pattern
@@ -343,24 +330,8 @@ class WindowedDMDc:
                 idx = st
             omx = sliding_window_view(z, big_l - 1, axis=1)[:, idx].transpose(1, 0, 2)
             res = _threaded(_solve_batch, [omx], self.cfg, self.workers, n)
-            for key in ("A", "A_tilde", "U_hat", "cond", "gap"):
-                out[key][sel] = res[key]
-            out["B"][np.ix_(sel, np.arange(n), np.nonzero(keep)[0])] = res["B"]
-            out["B_tilde"][np.ix_(sel, np.arange(r), np.nonzero(keep)[0])] = res["B_tilde"]
-        return WindowedModels(
-            ends=e,
-            A=out["A"],
-            B=out["B"],
-            A_tilde=out["A_tilde"],
-            B_tilde=out["B_tilde"],
-            U_hat=out["U_hat"],
-            dropped=dropped,
-            cond_omega=out["cond"],
-            sigma_gap=out["gap"],
-            moved_eigs=np.zeros(k, int),
-            config=self.cfg,
-            dt=self.dt,
-        )
+            out.put(sel, np.nonzero(keep)[0], res)
+        return out.models(e, dropped, self.cfg, self.dt)
 
     def _identify_robust(self, e: np.ndarray) -> WindowedModels:
         """The windows ending at ``e``, one :func:`fit_robust` each (noise-robust methods)."""
@@ -408,43 +379,62 @@ def identify_stack(
     xw = np.asarray(x_windows, float)
     uw = np.asarray(u_windows, float)
     k, n, big_l = xw.shape
-    m = uw.shape[1]
     ends = np.full(k, big_l - 1)
     dt = check_dt(dt)
     if not config.fast:
         return robust_windows(xw, uw, config, dt, np.arange(k), ends, r_diag=r_diag, scale=scale)
-    spread = uw.max(axis=2) - uw.min(axis=2)
-    dropped = spread <= config.const_tol * np.maximum(1.0, np.abs(uw).max(axis=2))
-    r = config.rank
-    out = {
-        "A": np.zeros((k, n, n)),
-        "B": np.zeros((k, n, m)),
-        "A_tilde": np.zeros((k, r, r)),
-        "B_tilde": np.zeros((k, r, m)),
-        "U_hat": np.zeros((k, n, r)),
-        "cond": np.zeros(k),
-        "gap": np.zeros(k),
-    }
+    dropped = constant_inputs(uw, config.const_tol)  # (K, m)
+    out = _Parts.empty(k, n, uw.shape[1], config.rank)
     for pattern in np.unique(dropped, axis=0):
         sel = np.nonzero(np.all(dropped == pattern, axis=1))[0]
         keep = np.nonzero(~pattern)[0]
         omx = np.concatenate([xw[sel, :, :-1], uw[sel][:, keep], xw[sel, :, 1:]], axis=1)
-        res = _solve_batch(omx, config, n)
+        out.put(sel, keep, _solve_batch(omx, config, n))
+    return out.models(ends, dropped, config, dt)
+
+
+class _Parts:
+    """The fast path's per-window arrays, filled group by group (constant-input patterns)."""
+
+    def __init__(self, arrays: dict[str, np.ndarray]):
+        self.arrays = arrays
+
+    @classmethod
+    def empty(cls, k: int, n: int, m: int, r: int) -> _Parts:
+        """Zeros for ``k`` windows of ``n`` states, ``m`` inputs and rank ``r``."""
+        shapes = {
+            "A": (k, n, n),
+            "B": (k, n, m),
+            "A_tilde": (k, r, r),
+            "B_tilde": (k, r, m),
+            "U_hat": (k, n, r),
+            "cond": (k,),
+            "gap": (k,),
+        }
+        return cls({key: np.zeros(shape) for key, shape in shapes.items()})
+
+    def put(self, sel: np.ndarray, keep: np.ndarray, res: dict[str, np.ndarray]) -> None:
+        """Store the solves of windows ``sel`` fitted with the inputs ``keep`` (indices)."""
+        a = self.arrays
         for key in ("A", "A_tilde", "U_hat", "cond", "gap"):
-            out[key][sel] = res[key]
-        out["B"][np.ix_(sel, np.arange(n), keep)] = res["B"]
-        out["B_tilde"][np.ix_(sel, np.arange(r), keep)] = res["B_tilde"]
-    return WindowedModels(
-        ends=ends,
-        A=out["A"],
-        B=out["B"],
-        A_tilde=out["A_tilde"],
-        B_tilde=out["B_tilde"],
-        U_hat=out["U_hat"],
-        dropped=dropped,
-        cond_omega=out["cond"],
-        sigma_gap=out["gap"],
-        moved_eigs=np.zeros(k, int),
-        config=config,
-        dt=dt,
-    )
+            a[key][sel] = res[key]
+        a["B"][np.ix_(sel, np.arange(a["B"].shape[1]), keep)] = res["B"]
+        a["B_tilde"][np.ix_(sel, np.arange(a["B_tilde"].shape[1]), keep)] = res["B_tilde"]
+
+    def models(self, ends, dropped, config: WindowConfig, dt: float) -> WindowedModels:
+        """The filled arrays as :class:`WindowedModels` (nothing moved by stabilisation)."""
+        a = self.arrays
+        return WindowedModels(
+            ends=np.asarray(ends, int),
+            A=a["A"],
+            B=a["B"],
+            A_tilde=a["A_tilde"],
+            B_tilde=a["B_tilde"],
+            U_hat=a["U_hat"],
+            dropped=dropped,
+            cond_omega=a["cond"],
+            sigma_gap=a["gap"],
+            moved_eigs=np.zeros(len(a["cond"]), int),
+            config=config,
+            dt=dt,
+        )
