@@ -237,3 +237,24 @@ def test_from_node_builds_a_dataclass_and_keeps_the_defaults_of_what_is_not_set(
         SensorModel(noise=1.0, layout=("PtfmHeave",))
     )
     assert from_node(BaselineSettings, None, "baseline") == BaselineSettings()
+
+
+def test_every_key_of_the_openfast_data_group_reaches_its_source(tmp_path):
+    from workbench.config.build import source_from_cfg
+
+    (tmp_path / "DLC1.out").write_text("")  # a folder of per-DLC files: the paper's matrix
+    keys = {
+        "dir": str(tmp_path),
+        "pattern": "{dlc}.out",
+        "channel_map": {"Wind1VelX": "RtVAvgxh"},
+        "angular_rates": "inertial",
+    }
+    overrides = [f"data.dir={tmp_path}", "data.pattern='{dlc}.out'"]
+    overrides += ["data.channel_map={Wind1VelX:RtVAvgxh}", "data.angular_rates=inertial"]
+    cfg = composed(["data=openfast", *overrides])
+    src = source_from_cfg(cfg.data)
+    assert {k: getattr(src, k) for k in keys} == keys
+    with pytest.raises(ConfigError, match="data.angular_rates must be 'euler' or 'inertial'"):
+        source_from_cfg(
+            composed(["data=openfast", f"data.dir={tmp_path}", "data.angular_rates=body"]).data
+        )

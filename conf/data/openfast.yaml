@@ -6,7 +6,7 @@
 source: openfast
 dir: ???              # folder with the files, e.g. ../shared/data/openfast-iea15
 pattern: "{dlc}.outb" # file name with {dlc}; without .out/.outb, .outb then .out are tried
-channel_map: {}       # target -> file channel name (or list of names), overrides the aliases,
+channel_map: null     # target -> file channel name (or list of names), overrides the aliases,
                       # e.g. {Wind1VelX: RtVAvgxh, TTDspFA: YawBrTDxt, PtfmSurge_dot: []}
                       # ([] for a derivative: take it from the differentiator, not the file)
 angular_rates: euler  # PtfmRVxi/yi/zi converted exactly to Euler-angle rates; "inertial": raw

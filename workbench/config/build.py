@@ -40,9 +40,15 @@ def source_from_cfg(cfg: DictConfig):
             raise ConfigError("data=openfast needs data.dir=<folder with DLC1.outb, ...>.")
         cm = cfg.get("channel_map")
         cmap = OmegaConf.to_container(cm, resolve=True) if isinstance(cm, DictConfig) else cm
+        rates = cfg.get("angular_rates", "euler")
+        if rates not in ("euler", "inertial"):
+            raise ConfigError(f"data.angular_rates must be 'euler' or 'inertial', got {rates!r}.")
         activate_catalogue(cfg)
         return OpenFASTSource(
-            cfg.dir, pattern=cfg.get("pattern", "{dlc}.outb"), channel_map=cmap or None
+            cfg.dir,
+            pattern=cfg.get("pattern", "{dlc}.outb"),
+            channel_map=cmap or None,
+            angular_rates=rates,
         )
     raise ConfigError(f"unknown data source {kind!r}; expected 'builtin' or 'openfast'.")
 

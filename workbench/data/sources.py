@@ -170,11 +170,12 @@ class OpenFASTSource:
     name: str = field(default="openfast", init=False)
 
     def key(self, case: LoadCase) -> dict:
-        """Provenance of the record (folder, pattern, channel map)."""
+        """Provenance of the record (folder, pattern, channel map, angular-rate convention)."""
         return {
             "dir": str(Path(self.dir).resolve()),
             "pattern": self.pattern,
             "channel_map": dict(self.channel_map or {}),
+            "angular_rates": self.angular_rates,
             "dlc": case.dlc,
             **({"file": case.file} if hasattr(case, "file") else {}),
         }
@@ -198,7 +199,11 @@ class OpenFASTSource:
                 "with one output file per DLC (e.g. DLC1.outb)."
             )
         return openfast_folder_record(
-            d, case.dlc, pattern=self.pattern, channel_map=dict(self.channel_map or {}) or None
+            d,
+            case.dlc,
+            pattern=self.pattern,
+            channel_map=dict(self.channel_map or {}) or None,
+            angular_rates=self.angular_rates,
         )
 
     def is_cached(self, case: LoadCase) -> bool:  # noqa: ARG002 - same interface as BuiltinSource
