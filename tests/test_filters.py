@@ -146,6 +146,7 @@ def test_sage_husa_estimates_a_true_r_within_20_percent():
     assert np.all(np.abs(est / np.diag(r_true) - 1) < 0.2), est
 
 
+@pytest.mark.slow
 def test_covariances_stay_symmetric_psd_and_finite_under_outliers_and_dropouts():
     # 100 000 filter steps: four runs of 25 000 in one batch, each with its own outliers
     # (1 % of the values, 10 sigma), 75 gaps of 1-40 steps and one total dropout

@@ -79,6 +79,7 @@ def test_zero_config_one_sample_per_file_the_last_40_s(runs):
         assert float(r.sel(sample="dlc1_10Hz", estimator="kf")) < 1.0
 
 
+@pytest.mark.slow
 def test_a_case_file_names_samples_and_groups(runs, tmp_path):
     for f in runs.iterdir():
         (tmp_path / f.name).symlink_to(f)
