@@ -146,3 +146,24 @@ def test_the_example_runs_end_to_end(tmp_path):
     )
     assert p.returncode == 0, p.stderr
     assert "PtfmHeave" in p.stdout and out.stat().st_size > 10_000
+
+
+_WORK_ITEM = re.compile(
+    r"\b(?:the|this|that|a|its) (?:\w+ )?(?:issue|ticket)\b|\bissue #?\d+", re.I
+)
+
+
+def test_no_doc_or_code_refers_to_internal_work_items():
+    """Docs and code describe the workbench, not the work items it was built in."""
+    files = [
+        *DOCS,
+        *sorted((ROOT / "workbench").rglob("*.py")),
+        *sorted(ROOT.glob("conf/**/*.yaml")),
+    ]
+    found = [
+        f"{p.relative_to(ROOT)}:{i}: {line.strip()}"
+        for p in files
+        for i, line in enumerate(p.read_text().splitlines(), 1)
+        if _WORK_ITEM.search(line)
+    ]
+    assert not found, found
