@@ -185,3 +185,44 @@ def test_the_paper_folder_stays_the_paper_matrix(tmp_path):
     assert active_catalogue().is_paper and len(sample_ids()) == 32
     with pytest.raises(DataError, match="unknown sample 'case_9'; expected one of S1..S32"):
         get_sample("case_9")
+
+
+def test_a_pattern_names_the_files_of_a_paper_folder(tmp_path):
+    """``data.pattern`` decides whether a folder is the paper's matrix, not only the stems."""
+    flat, nested, mixed = (tmp_path / n for n in ("flat", "nested", "mixed"))
+    for d in ("DLC1", "DLC2"):
+        for folder, rel in ((flat, f"run_{d}.outb"), (nested, f"{d}/run.outb")):
+            (folder / rel).parent.mkdir(parents=True, exist_ok=True)
+            (folder / rel).symlink_to(PCRUNCH / "Test1.outb")
+    shutil.copytree(flat, mixed, symlinks=True)
+    (mixed / "other run.outb").symlink_to(PCRUNCH / "Test1.outb")
+    assert folder_catalogue(flat, pattern="run_{dlc}.outb").is_paper
+    assert folder_catalogue(nested, pattern="{dlc}/run.outb").is_paper
+    assert not folder_catalogue(flat).is_paper  # the default {dlc}.outb: your own runs
+    assert not folder_catalogue(mixed, pattern="run_{dlc}.outb").is_paper  # a file beside them
+
+
+def test_the_case_file_is_part_of_the_job_key(tmp_path):
+    """Editing the case file (the samples' windows) changes the key results are stored under."""
+    from workbench.results.store import config_hash
+
+    (tmp_path / "case_017.outb").symlink_to(PCRUNCH / "Test1.outb")
+    science = {"data": {"source": "openfast", "dir": str(tmp_path)}}
+    keys = [config_hash(science)]
+    for t0 in (100, 200):
+        (tmp_path / "cases.yaml").write_text(
+            f"- {{file: case_017.outb, t0: {t0}, t1: {t0 + 40}, label: w1}}\n"
+        )
+        keys.append(config_hash(science))
+    assert len(set(keys)) == 3
+
+
+def test_a_zero_segment_is_refused_not_read_as_the_default(tmp_path):
+    from omegaconf import OmegaConf
+
+    from workbench.config import activate_catalogue
+
+    (tmp_path / "case_017.outb").symlink_to(PCRUNCH / "Test1.outb")
+    data = {"source": "openfast", "dir": str(tmp_path), "segment_s": 0}
+    with pytest.raises(DataError, match="segment_s positive"):
+        activate_catalogue(OmegaConf.create(data))

@@ -307,3 +307,24 @@ def _exited_pid() -> int:
     p = subprocess.Popen([sys.executable, "-c", "pass"])
     p.wait()
     return p.pid
+
+
+def test_a_study_on_openfast_files_is_keyed_by_their_content(tmp_path):
+    """A resumed study on another version of the same file names is refused, not continued."""
+    from test_openfast import PCRUNCH
+
+    from workbench.tune.plan import plan_study
+
+    if not (PCRUNCH / "Test1.outb").is_file():
+        pytest.skip("pCrunch's test runs are not installed")
+    specs = []
+    for run in ("Test1.outb", "Test2.outb"):
+        for d in ("DLC1", "DLC2"):
+            (tmp_path / f"{d}.outb").unlink(missing_ok=True)
+            (tmp_path / f"{d}.outb").symlink_to(PCRUNCH / run)
+        specs.append(plan_study(_tune_cfg("data=openfast", f"data.dir={tmp_path}")).spec)
+    assert specs[0]["data"] != specs[1]["data"]
+    assert {k: v for k, v in specs[0].items() if k != "data"} == {
+        k: v for k, v in specs[1].items() if k != "data"
+    }
+    assert "data" not in plan_study(_tune_cfg()).spec  # the built-in simulator: its settings

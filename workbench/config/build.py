@@ -67,16 +67,20 @@ def activate_catalogue(data: DictConfig) -> None:
         activate(None)
         return
     folder = Path(str(data.dir)).expanduser()
-    if not folder.is_dir() or (data.get("cases") in (None, "") and cat.is_paper_folder(folder)):
+    pattern = str(data.get("pattern") or "{dlc}.outb")
+    if not folder.is_dir() or (
+        data.get("cases") in (None, "") and cat.is_paper_folder(folder, pattern)
+    ):
         activate(None)  # DLC1..DLC8: the paper's matrix (a missing folder fails at its read)
         return
-    warm = data.get("warmup_s")
+    warm, seg = data.get("warmup_s"), data.get("segment_s")
     activate(
         cat.folder_catalogue(
             str(data.dir),
             data.get("cases"),
             warmup_s=cat.WARMUP_S if warm is None else float(warm),
-            segment_s=float(data.get("segment_s") or cat.SEGMENT_S),
+            segment_s=cat.SEGMENT_S if seg is None else float(seg),
+            pattern=pattern,
         )
     )
 

@@ -50,11 +50,22 @@ def openfast_files(directory: Path) -> list[Path]:
     )
 
 
-def is_paper_folder(directory: Path) -> bool:
-    """Every OpenFAST file is named like one of the paper's DLCs (and there is at least one)."""
+def is_paper_folder(directory: Path, pattern: str = "{dlc}.outb") -> bool:
+    """The folder holds the paper's matrix: files of its DLCs and no other OpenFAST file.
+
+    True when every OpenFAST file of the folder is named like one of the paper's DLCs (at
+    least one), or when ``pattern`` (``data.pattern``, e.g. ``run_{dlc}.outb`` or
+    ``{dlc}/run.outb``) finds the file of at least one DLC and the folder has no OpenFAST
+    file beside those it finds.
+    """
+    from workbench.data.openfast.record import dlc_file
+
     files = openfast_files(directory)
     names = {d.lower() for d in dlc_names_paper()}
-    return bool(files) and all(p.stem.lower() in names for p in files)
+    if files and all(p.stem.lower() in names for p in files):
+        return True
+    found = {f.absolute() for d in dlc_names_paper() if (f := dlc_file(directory, pattern, d))}
+    return bool(found) and all(p.absolute() in found for p in files)
 
 
 def case_file(directory: Path, given: str | Path | None = None) -> Path | None:
@@ -87,6 +98,7 @@ def folder_catalogue(
     *,
     warmup_s: float = WARMUP_S,
     segment_s: float = SEGMENT_S,
+    pattern: str = "{dlc}.outb",
 ) -> Catalogue:
     """The samples of a folder of OpenFAST runs (module docstring).
 
@@ -99,6 +111,8 @@ def folder_catalogue(
         zero-config.
     warmup_s, segment_s : float
         Zero-config warm-up and segment length, s.
+    pattern : str
+        The per-DLC file name of a folder of the paper's matrix (:func:`is_paper_folder`).
 
     Returns
     -------
@@ -114,7 +128,7 @@ def folder_catalogue(
     if not d.is_dir():
         raise DataError(f"the OpenFAST folder {d} does not exist.")
     cf = case_file(d, cases)
-    if cf is None and is_paper_folder(d):
+    if cf is None and is_paper_folder(d, pattern):
         from workbench.data.cases import paper_catalogue
 
         return paper_catalogue()

@@ -24,6 +24,7 @@ import xarray as xr
 
 from workbench import __version__
 from workbench.data.cache import file_digest
+from workbench.data.catalogue import case_file
 from workbench.fsio import link_atomic, write_json_atomic, write_netcdf_atomic
 from workbench.results.provenance import git_state, provenance_attrs
 
@@ -39,9 +40,11 @@ def experiments_dir() -> Path:
 def data_fingerprint(science: dict) -> list:
     """Content digests of the OpenFAST files a config reads (empty for the built-in source).
 
-    Every ``.out``/``.outb`` file of the data folder is keyed by its content
-    (:func:`workbench.data.cache.file_digest`, remembered per inode, size and mtime_ns), so a
-    file swapped for another of the same size written in the same second is noticed.
+    Every ``.out``/``.outb`` file of the data folder, and the case file that names the samples
+    of your own runs (``data.cases``, else ``cases.yaml|yml|csv`` in the folder), is keyed by its
+    content (:func:`workbench.data.cache.file_digest`, remembered per inode, size and
+    mtime_ns), so a file swapped for another of the same size written in the same second is
+    noticed.
     """
     data = science.get("data", {}) or {}
     if data.get("source") != "openfast" or not data.get("dir"):
@@ -51,11 +54,15 @@ def data_fingerprint(science: dict) -> list:
         return []
     nested = "/" in str(data.get("pattern", ""))  # files in subfolders (e.g. "{dlc}/run.outb")
     files = folder.rglob("*") if nested else folder.iterdir()
-    return sorted(
+    digests = sorted(
         (str(p.relative_to(folder)), file_digest(p))
         for p in files
         if p.suffix.lower() in (".out", ".outb") and p.is_file()
     )
+    cases = case_file(folder, data.get("cases"))
+    if cases is not None:  # the samples' windows, labels and groups of your own runs
+        digests.append((f"case file {cases.name}", file_digest(cases)))
+    return digests
 
 
 def config_hash(science: dict) -> str:

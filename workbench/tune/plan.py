@@ -109,10 +109,13 @@ class Plan:
     def spec(self) -> dict:
         """What a resumed study must share with the stored one."""
         from workbench.data.cache import key_hash
+        from workbench.results.store import data_fingerprint
 
         d = OmegaConf.to_container(self.base, resolve=True)
         science = {k: v for k, v in d.items() if k not in _NOT_SCIENCE}  # type: ignore[union-attr]
+        files = data_fingerprint(science)  # OpenFAST files and case file: by content
         return {
+            **({"data": key_hash(files)} if files else {}),
             "space": self.space,
             "objective": str(self.st.objective),
             "train": self.train,

@@ -516,15 +516,13 @@ def openfast_folder_record(
     When the exact name is absent, a file whose name differs only in case is accepted.
     """
     case = get_case(dlc)
-    name = _dlc_file_name(pattern, case)
     folder = Path(directory).expanduser().resolve()
     if not folder.is_dir():
         raise DataError(
             f"the OpenFAST folder {folder} does not exist; expected a folder with one file per "
             f"DLC named like {pattern!r}."
         )
-    has_ext = Path(name).suffix.lower() in (".out", ".outb")
-    wanted = [name] if has_ext else [f"{name}.outb", f"{name}.out"]
+    wanted = _wanted_names(pattern, case)
     found = _find_file(folder, wanted)
     if found is not None:
         return read_openfast(
@@ -538,6 +536,33 @@ def openfast_folder_record(
         f"the folder {folder} has no file for {case.dlc} (looked for {', '.join(wanted)}); "
         f"expected one of its OpenFAST files, which are: {listing or 'none (.out/.outb)'}."
     )
+
+
+def dlc_file(directory: str | Path, pattern: str, dlc: str) -> Path | None:
+    """The file of a DLC in a folder of per-DLC files, as :func:`openfast_folder_record` finds it.
+
+    Parameters
+    ----------
+    directory : str or path-like
+        The folder.
+    pattern : str
+        File name relative to it with ``{dlc}`` (as in :func:`openfast_folder_record`).
+    dlc : str
+        Load case of the matrix.
+
+    Returns
+    -------
+    Path or None
+        None where the folder has no such file.
+    """
+    return _find_file(Path(directory).expanduser(), _wanted_names(pattern, get_case(dlc)))
+
+
+def _wanted_names(pattern: str, case: LoadCase) -> list[str]:
+    """The file names tried for a DLC: the pattern's, or with ``.outb`` then ``.out``."""
+    name = _dlc_file_name(pattern, case)
+    has_ext = Path(name).suffix.lower() in (".out", ".outb")
+    return [name] if has_ext else [f"{name}.outb", f"{name}.out"]
 
 
 def _dlc_file_name(pattern: str, case: LoadCase) -> str:
