@@ -128,6 +128,7 @@ def test_export_has_the_trials_metrics_and_held_out_numbers(study, monkeypatch, 
     assert best != 0 and float(ds["objective_rmse"][best]) < float(ds["objective_rmse"][0])
     for text in ("defaults (paper)", "best trial", "held-out (2 samples)"):
         assert text in second.stdout, text
+    assert "run them: python -m workbench filter=tuned_s model=tuned_s\n" in second.stdout
     overrides = (folder / "best_overrides.txt").read_text().split()
     assert overrides and all("=" in o for o in overrides)
     assert ds["overrides"].values[best] == " ".join(overrides)
@@ -294,3 +295,15 @@ def test_a_report_builds_from_a_study_alone(study, monkeypatch, capfd):
     skipped = {s["item"]: s["reason"] for s in meta["skipped"]}
     assert "estimation results" in skipped["Table 3"] and "Optuna study" not in skipped
     assert "## 3. Optuna study" in (out / "index.md").read_text()
+
+
+def test_the_tuned_command_carries_the_searched_keys_the_tuned_configs_cannot():
+    from workbench.tune.export import tuned_command
+
+    best = {"filter.alpha": 0.05, "model.rank": 8}
+    assert tuned_command("tuned_x", best) == "filter=tuned_x model=tuned_x"
+    best |= {"protocol.identify_on": "truth", "experiment.q0_noise_correction": False}
+    assert tuned_command("tuned_x", best) == (
+        "filter=tuned_x model=tuned_x protocol.identify_on=truth "
+        "experiment.q0_noise_correction=False"
+    )

@@ -30,7 +30,7 @@ from omegaconf import OmegaConf
 
 from workbench.fsio import atomic_write, ensure_dir, guarded, write_netcdf_atomic, write_text_atomic
 from workbench.tune.resume import is_abandoned
-from workbench.tune.space import with_values
+from workbench.tune.space import overrides_string, with_values
 
 log = logging.getLogger("workbench")
 
@@ -300,6 +300,31 @@ def _tuned_header(name: str) -> str:
     return f"# Tuned by `python -m workbench.tune` (study {name}, trial "
 
 
+#: The config groups a study exports as ``<group>/tuned_<study>.yaml``.
+TUNED_GROUPS = ("filter", "model")
+
+
+def tuned_command(label: str, best: dict[str, object]) -> str:
+    """The overrides that run the best trial: the tuned groups, and any searched key outside them.
+
+    Parameters
+    ----------
+    label : str
+        The tuned configs' option name (``tuned_<study>``).
+    best : dict
+        The best trial's settings, config path to value.
+
+    Returns
+    -------
+    str
+        ``filter=<label> model=<label>``, then e.g. ``protocol.identify_on=truth`` for a searched
+        key of another group (the tuned configs cannot carry it).
+    """
+    rest = {k: v for k, v in best.items() if k.split(".", 1)[0] not in TUNED_GROUPS}
+    groups = " ".join(f"{g}={label}" for g in TUNED_GROUPS)
+    return f"{groups} {overrides_string(rest)}" if rest else groups
+
+
 def write_tuned(name: str, summary: dict, folder: Path, conf_out: Path, base) -> dict:
     """Write the tuned filter and model configs and ``best_overrides.txt`` (atomically).
 
@@ -331,11 +356,12 @@ def write_tuned(name: str, summary: dict, folder: Path, conf_out: Path, base) ->
     # the study's history (long windows, threshold calibration) travels with the model
     hist = max(float(tuned.case.history_s), float(tuned.model.get("min_history_s", 0)))
     OmegaConf.update(tuned, "model.min_history_s", hist, merge=False)
-    for group in ("filter", "model"):
+    summary["tuned_command"] = use = tuned_command(label, summary["best_settings"])
+    for group in TUNED_GROUPS:
         path = conf_out / group / f"{label}.yaml"
         text = (
-            f"{_tuned_header(name)}{summary['best_trial']}, {now_iso()}); use filter={label} "
-            f"model={label}.\n# Held-out RMSE: tuned {summary['heldout']['tuned']['test']:.4f}, "
+            f"{_tuned_header(name)}{summary['best_trial']}, {now_iso()}); use {use}.\n"
+            f"# Held-out RMSE: tuned {summary['heldout']['tuned']['test']:.4f}, "
             f"default {summary['heldout']['default']['test']:.4f}.\n"
             + OmegaConf.to_yaml(tuned[group])
         )
@@ -366,7 +392,7 @@ def remove_stale_tuned(name: str, folder: Path, conf_out: Path) -> list[Path]:
         The files removed.
     """
     out = []
-    for path in [conf_out / g / f"tuned_{name}.yaml" for g in ("filter", "model")]:
+    for path in [conf_out / g / f"tuned_{name}.yaml" for g in TUNED_GROUPS]:
         with guarded("read", path):
             ours = path.is_file() and path.read_text().startswith(_tuned_header(name))
         if ours:
@@ -504,6 +530,8 @@ def print_summary(summary: dict) -> None:
     con.print(tab)
     if summary.get("defaults_beaten"):
         con.print(f"best settings: {summary['best_overrides']}")
+        if "tuned_command" in summary:
+            con.print(f"run them: python -m workbench {summary['tuned_command']}")
     else:
         con.print(f"[bold]{summary['verdict']}[/bold]")
     for k, v in summary.get("paths", {}).items():
