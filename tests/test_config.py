@@ -258,3 +258,37 @@ def test_every_key_of_the_openfast_data_group_reaches_its_source(tmp_path):
         source_from_cfg(
             composed(["data=openfast", f"data.dir={tmp_path}", "data.angular_rates=body"]).data
         )
+
+
+def test_the_key_lists_of_the_edge_groups_are_the_keys_of_conf():
+    from workbench.config.build import DATA_KEYS
+    from workbench.config.schema import ANALYSIS_KEYS, GROUPS, RUN_KEYS
+    from workbench.tune.plan import STUDY_KEYS
+
+    for source, keys in DATA_KEYS.items():
+        assert set(OmegaConf.load(CONF / "data" / f"{source}.yaml")) == set(keys), source
+    assert set(OmegaConf.load(CONF / "study" / "default.yaml")) == set(STUDY_KEYS)
+    cfg = composed()
+    assert set(cfg) == {"data", *GROUPS, *RUN_KEYS} and set(cfg.analysis) == set(ANALYSIS_KEYS)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["+seriess=all"], "unknown setting seriess (did you mean 'series'"),
+        (["+data.curent=0.5"], "unknown setting data.curent (did you mean 'current'"),
+        (
+            ["+analysis.rank_seed=2"],
+            "unknown setting analysis.rank_seed (did you mean 'rank_seeds'",
+        ),
+        (["data.use_cache='false'"], "data.use_cache must be true or false, got 'false'."),
+    ],
+)
+def test_an_unknown_key_of_the_data_analysis_or_top_level_is_refused(overrides, message):
+    from workbench.config import check_run_keys, source_from_cfg
+
+    cfg = composed(overrides)
+    with pytest.raises(ConfigError) as err:
+        check_run_keys(cfg)
+        source_from_cfg(cfg.data)
+    assert message in str(err.value) and str(err.value).count(". ") == 0

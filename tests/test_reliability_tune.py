@@ -26,7 +26,7 @@ import xarray as xr
 from faults import assert_one_sentence, cli_env, run_cli
 from inprocess import run_main_once
 
-from workbench.errors import StorageError
+from workbench.errors import ConfigError, StorageError
 
 # three trials: the defaults, one random, one modelled by TPE (so the history matters)
 STUDY = ["study.name=s", "study.n_trials=3", "study.n_startup_trials=1", "case.segment_s=10"]
@@ -328,3 +328,12 @@ def test_a_study_on_openfast_files_is_keyed_by_their_content(tmp_path):
         k: v for k, v in specs[1].items() if k != "data"
     }
     assert "data" not in plan_study(_tune_cfg()).spec  # the built-in simulator: its settings
+
+
+def test_an_unknown_study_key_is_refused_before_anything_runs():
+    from workbench.tune.plan import plan_study
+
+    with pytest.raises(
+        ConfigError, match=r"unknown setting study.timeout \(did you mean 'timeout_s'"
+    ):
+        plan_study(_tune_cfg("+study.timeout=60"))

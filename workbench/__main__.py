@@ -30,6 +30,7 @@ from omegaconf import DictConfig, OmegaConf
 from workbench.config import (  # noqa: F401 - re-exported for the entry points and tests
     OUTPUT_KEYS,
     SHOWCASE,
+    check_run_keys,
     conf_dir,
     estimation_config_from_cfg,
     num,
@@ -139,6 +140,7 @@ def run(cfg: DictConfig) -> int:
     swept = swept_from_overrides(overrides) if multirun else {}
     save = _num(cfg, "save", bool)
 
+    check_run_keys(cfg)
     job = str(cfg.get("job", "estimate"))
     if job not in ("estimate", "analysis"):
         raise ConfigError(f"job must be 'estimate' or 'analysis', got {job!r}.")

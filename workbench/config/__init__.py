@@ -36,6 +36,7 @@ from workbench.config.app import (
 from workbench.config.build import (
     SHOWCASE,
     activate_catalogue,
+    check_run_keys,
     estimation_config_from_cfg,
     samples_from_cfg,
     sensors_from_cfg,
@@ -61,6 +62,7 @@ __all__ = [
     "SHOWCASE",
     "activate_catalogue",
     "check_keys",
+    "check_run_keys",
     "conf_dir",
     "convert",
     "estimation_config_from_cfg",

@@ -20,7 +20,14 @@ from workbench.config.convert import (
     node_values,
     value_at,
 )
-from workbench.config.schema import EDGE_KEYS, ESTIMATION_KEYS, PRESET_FIELDS
+from workbench.config.schema import (
+    ANALYSIS_KEYS,
+    EDGE_KEYS,
+    ESTIMATION_KEYS,
+    GROUPS,
+    PRESET_FIELDS,
+    RUN_KEYS,
+)
 from workbench.errors import ConfigError
 
 #: Series kept by ``series: auto`` in jobs of more than four samples (Table 4's S6, the
@@ -28,13 +35,48 @@ from workbench.errors import ConfigError
 SHOWCASE = ("S1", "S5", "S6")
 
 
+#: The keys of each data source's group (conf/data/<source>.yaml), all read here.
+DATA_KEYS = {
+    "builtin": ("source", "current", "use_cache"),
+    "openfast": (
+        "source",
+        "dir",
+        "pattern",
+        "channel_map",
+        "angular_rates",
+        "cases",
+        "warmup_s",
+        "segment_s",
+    ),
+}
+
+
+def check_run_keys(cfg: DictConfig) -> None:
+    """Refuse a top-level key of an experiment config, or an ``analysis`` key, that no one reads.
+
+    Raises
+    ------
+    ConfigError
+        ``unknown setting <key> (did you mean ...?); the top level has ...`` (a mistyped
+        ``+seriess=all``, say, would otherwise be composed and ignored).
+    """
+    check_keys(cfg, "", ("data", *GROUPS, *RUN_KEYS))
+    if cfg.get("analysis") is not None:
+        check_keys(cfg.analysis, "analysis", ANALYSIS_KEYS)
+
+
 def source_from_cfg(cfg: DictConfig):
-    """Build the data source of a ``data`` config group entry."""
+    """Build the data source of a ``data`` config group entry (an unknown key is refused)."""
     from workbench.data import BuiltinSource, OpenFASTSource
 
     kind = cfg.get("source")
+    if kind in DATA_KEYS:
+        check_keys(cfg, "data", DATA_KEYS[kind])
     if kind == "builtin":
-        return BuiltinSource(current=cfg.get("current"), use_cache=bool(cfg.get("use_cache", True)))
+        return BuiltinSource(
+            current=convert(cfg.get("current"), float | None, "data.current"),
+            use_cache=convert(cfg.get("use_cache", True), bool, "data.use_cache"),
+        )
     if kind == "openfast":
         if cfg.get("dir") in (None, "???") or OmegaConf.is_missing(cfg, "dir"):
             raise ConfigError("data=openfast needs data.dir=<folder with DLC1.outb, ...>.")

@@ -245,7 +245,7 @@ def check_keys(node: object, where: str, known: Iterable[str]) -> None:
     node : DictConfig or dict
         The config group.
     where : str
-        Its dotted key.
+        Its dotted key ("" for the top level of a configuration).
     known : iterable of str
         Its keys.
 
@@ -260,8 +260,9 @@ def check_keys(node: object, where: str, known: Iterable[str]) -> None:
     for key in node:
         if key not in known:
             raise ConfigError(
-                f"unknown setting {where}.{key}{close_matches(str(key), known)}; "
-                f"{where} has {', '.join(known)}."
+                f"unknown setting {f'{where}.' if where else ''}{key}"
+                f"{close_matches(str(key), known)}; {where or 'the top level'} has "
+                f"{', '.join(known)}."
             )
 
 

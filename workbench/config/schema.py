@@ -73,6 +73,11 @@ EDGE_KEYS: dict[str, dict[str, object]] = {
 #: them).
 GROUPS = ("case", "sensors", "model", "filter", "protocol", "baseline", "experiment")
 
+#: The top-level keys of ``conf/config.yaml`` beside ``data`` and the groups (read by
+#: ``python -m workbench``), and the keys of its ``analysis`` group (``job=analysis``).
+RUN_KEYS = ("job", "analysis", "save", "resume", "series", "sweep_name")
+ANALYSIS_KEYS = ("rank_window", "rank_seeds")
+
 
 def schema() -> dict:
     """Every key of the dataclass groups of ``conf/`` with its default (module docstring).

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 import optuna
 from omegaconf import DictConfig, OmegaConf
 
-from workbench.config import activate_catalogue, estimation_config_from_cfg, num
+from workbench.config import activate_catalogue, check_keys, estimation_config_from_cfg, num
+from workbench.config.schema import GROUPS
 from workbench.errors import ConfigError
 from workbench.fsio import safe_name
 from workbench.tune.sampler import SAMPLERS
@@ -132,6 +133,26 @@ class Plan:
 _NOT_SCIENCE = ("study", "worker", "hydra", "save", "resume", "sweep_name", "series")
 
 
+#: The keys of the ``study`` group (conf/study/default.yaml).
+STUDY_KEYS = (
+    "name",
+    "objective",
+    "n_trials",
+    "timeout_s",
+    "seed",
+    "sampler",
+    "n_startup_trials",
+    "pruner",
+    "pruner_warmup_steps",
+    "storage",
+    "train",
+    "test",
+    "chunk",
+    "plots",
+    "space",
+)
+
+
 def plan_study(cfg: DictConfig) -> Plan:
     """Check the ``tune`` configuration (one sentence for the first bad setting).
 
@@ -151,6 +172,8 @@ def plan_study(cfg: DictConfig) -> Plan:
     """
     from workbench.data.cases import select_samples
 
+    check_keys(cfg, "", ("data", *GROUPS, "study", "worker"))
+    check_keys(cfg.study, "study", STUDY_KEYS)
     activate_catalogue(cfg.data)  # your own runs' labels and groups resolve in train/test
     st = cfg.study
     name = safe_name(st.name, "study.name")
