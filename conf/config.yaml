@@ -23,14 +23,18 @@ defaults:
   - _self_
 
 job: estimate     # estimate (the filters over case.samples) | analysis (the paper's single-window
-                  # analyses of DLC1/DLC2 for the report: workbench.analysis; +point=figures)
+                  # analyses of DLC1/DLC2 for the report: workbench.analysis; +point=figures).
+                  # The analyses are the paper's, at its settings (sigma = 0.5, its windows);
+                  # of the groups they read data and model.rank only, the rank window below
+                  # every group
 analysis:         # the paper analysis job (job=analysis; +point=figures)
   rank_window: DLC2@1600-1700  # Figs. 18-19: W-DMD + the primary at ranks 3/4/6 on this window
                                # (GROUP@T0-T1, the paper's DLC2 1600-1700 s; null = skip)
   rank_seeds: 5   # sensor-noise realisations per rank (C9's interval over seeds)
 save: true        # write result.nc and run.json into the job directory (and the job store)
 resume: true      # serve a job whose identical config (hash) finished before from the store
-series: auto      # time series kept: auto (all for <= 4 samples, else S1, S5, S6), all, none, [ids]
+series: auto      # time series kept: auto (all for <= 4 samples, else S1, S5, S6, or the first
+                  # three samples where a job has none of them), all, none, [ids]
 sweep_name: adhoc # name of the sweep folder (sweep files set it)
 
 hydra:

@@ -292,3 +292,14 @@ def test_an_unknown_key_of_the_data_analysis_or_top_level_is_refused(overrides, 
         check_run_keys(cfg)
         source_from_cfg(cfg.data)
     assert message in str(err.value) and str(err.value).count(". ") == 0
+
+
+def test_auto_series_keeps_the_showcase_samples_or_else_the_first_three():
+    from workbench.config import series_from_cfg
+
+    cfg = composed()
+    assert series_from_cfg(cfg, ["S1", "S2"]) is True
+    assert series_from_cfg(cfg, [f"S{i}" for i in range(1, 33)]) == ("S1", "S5", "S6")
+    own = [f"run_{i}" for i in range(6)]  # a catalogue of your own runs
+    assert series_from_cfg(cfg, own) == ("run_0", "run_1", "run_2")
+    assert series_from_cfg(composed(["series=none"]), own) is False

@@ -250,10 +250,13 @@ def test_analysis_settings_read_json_and_the_older_literal_alike():
     from workbench.errors import DataError
     from workbench.report.select import analysis_settings
 
-    d = {"rank": 6, "rom_window": [1685.0, 1700.0], "forecast_rank": None}
+    d = {"rank": 4, "rom_window": [1690.0, 1700.0], "forecast_rank": None}
     as_json = xr.Dataset(attrs={"settings": json.dumps(d)})
-    as_literal = xr.Dataset(attrs={"settings": repr({**d, "rom_window": (1685.0, 1700.0)})})
-    assert analysis_settings(as_json) == analysis_settings(as_literal) == d
+    as_literal = xr.Dataset(attrs={"settings": repr({**d, "rom_window": (1690.0, 1700.0)})})
+    read = analysis_settings(as_json)
+    assert read == analysis_settings(as_literal) and {k: read[k] for k in d} == d
+    # what a file does not record is AnalysisConfig's default (Fig. 12's forecast start)
+    assert read["forecast_start"] == 1685.0 and read["svd_window"] == [1685.0, 1700.0]
     with pytest.raises(DataError, match="unreadable"):
         analysis_settings(xr.Dataset(attrs={"settings": "rank=6"}))
 

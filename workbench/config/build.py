@@ -155,7 +155,8 @@ def series_from_cfg(cfg: DictConfig, samples: list[str]) -> bool | tuple[str, ..
     cfg : DictConfig
         The composed configuration.
     samples : list of str
-        The job's samples (``auto`` keeps all of up to four, else the showcase ones).
+        The job's samples (``auto`` keeps all of up to four, else the showcase ones, or the
+        first three where the job has none of them).
 
     Returns
     -------
@@ -168,7 +169,10 @@ def series_from_cfg(cfg: DictConfig, samples: list[str]) -> bool | tuple[str, ..
     if sel in ("none", False, None):
         return False
     if sel == "auto":
-        return True if len(samples) <= 4 else tuple(s for s in SHOWCASE if s in samples)
+        if len(samples) <= 4:
+            return True
+        shown = tuple(s for s in SHOWCASE if s in samples)
+        return shown or tuple(samples[: len(SHOWCASE)])  # e.g. your own runs: the first three
     if isinstance(sel, str):
         sel = [sel]
     from workbench.data.cases import select_samples

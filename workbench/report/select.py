@@ -374,9 +374,15 @@ def stored_attr(ds: xr.Dataset, name: str, kind: type, default: object) -> objec
 
 
 def analysis_settings(ds: xr.Dataset) -> dict:
-    """The analysis settings (``AnalysisConfig`` as stored, :func:`stored_attr`), {} if none.
+    """The analysis settings (``AnalysisConfig`` as stored, :func:`stored_attr`).
 
-    Windows come back as lists ``[start, end]``.
+    A setting the file does not record (an analysis written by another version) is
+    :class:`~workbench.analysis.AnalysisConfig`'s default. Windows come back as lists
+    ``[start, end]``.
     """
-    out = stored_attr(ds, "settings", dict, {})
+    from dataclasses import asdict
+
+    from workbench.analysis import AnalysisConfig
+
+    out = {**asdict(AnalysisConfig()), **stored_attr(ds, "settings", dict, {})}
     return {k: list(v) if isinstance(v, tuple) else v for k, v in out.items()}

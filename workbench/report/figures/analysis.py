@@ -158,11 +158,7 @@ def _dmd_figure(inputs: Inputs, out_dir: Path, i: int, name: str, paper: str) ->
     a.set_xlim(left=-0.05, right=max(3.3, float(np.max(om[pos], initial=0)) * 1.05))
     a.set_title("heave-weighted mode amplitudes (ω ≥ 0)", fontsize=10)
     a.grid(alpha=0.3)
-    win = (
-        window_text(ds, "freq_window", (1600, 1700))
-        if i == 0
-        else window_text(ds, "welch_window", (200, 1800))
-    )
+    win = window_text(ds, "freq_window") if i == 0 else window_text(ds, "welch_window")
     cap = (
         f"{paper}: full-rank DMD of the 16 clean, z-scored states of {dlc} over {win}: eigenvalues "
         f"(left, zoom in the middle) and heave-weighted mode amplitudes against the mode "
@@ -199,7 +195,7 @@ def _spectrum(inputs, out_dir, name, var, coord, peak, i, ylabel, title, window,
 def fig08_fft(inputs: Inputs, out_dir: Path) -> Figure:
     """Fig. 8: FFT amplitude spectrum of DLC1 heave with its peak."""
     ds = need_analysis(inputs, "fft_amp")
-    win = window_text(ds, "freq_window", (1600, 1700))
+    win = window_text(ds, "freq_window")
     return _spectrum(
         inputs,
         out_dir,
@@ -219,7 +215,7 @@ def fig08_fft(inputs: Inputs, out_dir: Path) -> Figure:
 def fig09_singular_values(inputs: Inputs, out_dir: Path) -> Figure:
     """Fig. 9: singular values and cumulative energy of the snapshot matrix, both DLCs."""
     ds = need_analysis(inputs, "sv", "sv_energy")
-    cut = float(analysis_settings(ds).get("energy", 0.95))
+    cut = float(analysis_settings(ds)["energy"])
     fig, ax = new_figure(1, 2, (10, 4))
     k = ds["sv_index"].values
     notes = []
@@ -240,7 +236,7 @@ def fig09_singular_values(inputs: Inputs, out_dir: Path) -> Figure:
         a.legend(fontsize=8, loc="best")
     cap = (
         f"Fig. 9: singular values (log scale) and cumulative energy of the snapshot matrix of the "
-        f"16 clean, z-scored states over {window_text(ds, 'svd_window', (1685, 1700))}; modes "
+        f"16 clean, z-scored states over {window_text(ds, 'svd_window')}; modes "
         f"needed for {cut:.0%} energy: {', '.join(notes)}." + source_note(ds)
     )
     return save(fig, out_dir, "fig09_singular_values", cap)
@@ -276,7 +272,7 @@ def fig10_AB(inputs: Inputs, out_dir: Path) -> Figure:  # noqa: N802
     for (i, j), b in np.ndenumerate(B):  # 32 numbers: written in their cells
         ax[0, 1].text(j, i, f"{b:.2g}", ha="center", va="center", fontsize=6)
     ax[0, 0].set_ylabel("state (row)")
-    rank = analysis_settings(ds).get("rank", "")
+    rank = analysis_settings(ds)["rank"]
     drop = ""
     if dropped:
         drop = (
@@ -285,7 +281,7 @@ def fig10_AB(inputs: Inputs, out_dir: Path) -> Figure:  # noqa: N802
         )
     cap = (
         f"Fig. 10: state matrix A and input matrix B of the rank-{rank} DMDc identified on the "
-        f"{dlc_of(ds, 0)} window {window_text(ds, 'rom_window', (1685, 1700))} (z-scored states "
+        f"{dlc_of(ds, 0)} window {window_text(ds, 'rom_window')} (z-scored states "
         f"and inputs; diverging colour scales centred at 0; B's symmetric-log, linear within 1 % "
         f"of its largest entry, with every entry written in its cell).{drop}" + source_note(ds)
     )
@@ -336,8 +332,8 @@ def fig11_rom(inputs: Inputs, out_dir: Path) -> Figure:
             f"{nice(c)} {float(ds['rom_rel_err'].sel(channel=c)):.1%}" for c in CHANNELS
         )
     cap = (
-        f"Fig. 11: free run of the constant rank-{analysis_settings(ds).get('rank', '')} DMDc "
-        f"model identified on {dlc_of(ds, 0)} {window_text(ds, 'rom_window', (1685, 1700))}, from "
+        f"Fig. 11: free run of the constant rank-{analysis_settings(ds)['rank']} DMDc "
+        f"model identified on {dlc_of(ds, 0)} {window_text(ds, 'rom_window')}, from "
         f"the first snapshot of that window, against the clean truth (errors in the panel titles: "
         f"mean |error| / mean |truth|{rel})." + source_note(ds)
     )
@@ -348,8 +344,8 @@ def _forecast(inputs, out_dir, name, i, panels, paper) -> Figure:
     ds = need_analysis(inputs, "fc_truth", "fc_pred")
     dlc = dlc_of(ds, i)
     st = analysis_settings(ds)
-    n_tr = int(st.get("forecast_train", 600))
-    t0 = float(st.get("forecast_start", 1600.0))
+    n_tr = int(st["forecast_train"])
+    t0 = float(st["forecast_start"])
     dt = dt_of(ds)
     k = ds["fc_step"].values
     fig, ax = new_figure(len(panels), 1, (9, 2.8 * len(panels) + 0.7))
@@ -386,7 +382,7 @@ def _forecast(inputs, out_dir, name, i, panels, paper) -> Figure:
         a.set_title(f"{dlc} {nice(ch)}: forecast steps {n_tr}-{end}", fontsize=10)
         a.grid(alpha=0.3)
     legend_top(fig, ax[0, 0])
-    rank = st.get("forecast_rank") or st.get("rank", 6)
+    rank = st["forecast_rank"] or st["rank"]
     rk = f"{rank:.0%} energy" if isinstance(rank, float) and rank < 1 else f"rank {rank}"
     runs = ", ".join(f"{nice(c)} to step {e}" for c, e in panels)
     err = ds["fc_rel_err"].sel(dlc=dlc, fc_horizon=2.0)
@@ -484,8 +480,8 @@ def _fig13_constant_model(an: xr.Dataset, out_dir: Path) -> Figure:
 def fig14_welch(inputs: Inputs, out_dir: Path) -> Figure:
     """Fig. 14: Welch PSD of DLC2 heave with its peak."""
     ds = need_analysis(inputs, "welch_psd")
-    win = window_text(ds, "welch_window", (200, 1800))
-    nper = analysis_settings(ds).get("welch_nperseg", "")
+    win = window_text(ds, "welch_window")
+    nper = analysis_settings(ds)["welch_nperseg"]
     return _spectrum(
         inputs,
         out_dir,
@@ -513,9 +509,9 @@ def fig16_fixed_model(inputs: Inputs, out_dir: Path) -> Figure:
     ds = need_analysis(inputs, "fixed_truth", "fixed_pred")
     st = analysis_settings(ds)
     t = ds["t_fixed"].values
-    n_tr = int(st.get("forecast_train", 600))
+    n_tr = int(st["forecast_train"])
     t_id = t[min(n_tr, t.size) - 1]
-    split = float(st.get("fixed_split", 1640.0))
+    split = float(st["fixed_split"])
     corr = ""
     if "fixed_corr" in ds:
         corr = "; ".join(
@@ -550,7 +546,7 @@ def fig16_fixed_model(inputs: Inputs, out_dir: Path) -> Figure:
         ax[0, 0].set_title(f"heave correlation with the truth - {corr}", fontsize=8)
     ax[-1, 0].set(xlabel="time (s)", xlim=(t[0], t[-1]))
     cap = (
-        f"Fig. 16: one rank-{st.get('rank', '')} DMDc model identified on the first {n_tr} "
+        f"Fig. 16: one rank-{st['rank']} DMDc model identified on the first {n_tr} "
         f"snapshots of {dlc_of(ds, 1)} from {t[0]:.0f} s (shaded) and run with the measured inputs "
         f"to {t[-1]:.0f} s (dotted line: {split:.0f} s); heave correlation per span: {corr}."
         + source_note(ds)

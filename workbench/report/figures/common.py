@@ -292,7 +292,7 @@ def need_analysis(inputs: Inputs, *names: str) -> xr.Dataset:
     return ds
 
 
-def window_text(ds: xr.Dataset, key: str, default: tuple[float, float]) -> str:
+def window_text(ds: xr.Dataset, key: str) -> str:
     """An analysis window for a caption (``1685-1700 s``).
 
     Parameters
@@ -300,15 +300,13 @@ def window_text(ds: xr.Dataset, key: str, default: tuple[float, float]) -> str:
     ds : xr.Dataset
         The analysis.
     key : str
-        Its setting (``svd_window``, ``rom_window``, ...).
-    default : (float, float)
-        The paper's window, if the analysis does not record the setting.
+        Its setting (``svd_window``, ``rom_window``, ...; :func:`analysis_settings`).
 
     Returns
     -------
     str
     """
-    lo, hi = analysis_settings(ds).get(key, default)
+    lo, hi = analysis_settings(ds)[key]
     return f"{lo:.0f}-{hi:.0f} s"
 
 

@@ -192,7 +192,7 @@ def _c6_analysis(an: xr.Dataset, ref: dict) -> Verdict:
     win = "-".join(f"{x:.0f}" for x in (an["t_rom"].values[0], an["t_rom"].values[-1] + DT))
     return [
         f"{100 * red:.1f} %; max {mx:.3f} (DLC1 {win} s, KF on the constant rank-"
-        f"{analysis_settings(an).get('rank', 6)} (A, B), heave/surge/pitch, normalized units)",
+        f"{analysis_settings(an)['rank']} (A, B), heave/surge/pitch, normalized units)",
         _agree(100 * red > ref["reduction_pct"] - 10, mx < ref["max_error"]),
         "analysis: kf_truth, kf_meas, kf_est",
     ]
