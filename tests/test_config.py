@@ -263,13 +263,14 @@ def test_every_key_of_the_openfast_data_group_reaches_its_source(tmp_path):
 def test_the_key_lists_of_the_edge_groups_are_the_keys_of_conf():
     from workbench.config.build import DATA_KEYS
     from workbench.config.schema import ANALYSIS_KEYS, GROUPS, RUN_KEYS
-    from workbench.tune.plan import STUDY_KEYS
+    from workbench.tune.plan import STUDY_KEYS, TUNE_KEYS
 
     for source, keys in DATA_KEYS.items():
         assert set(OmegaConf.load(CONF / "data" / f"{source}.yaml")) == set(keys), source
     assert set(OmegaConf.load(CONF / "study" / "default.yaml")) == set(STUDY_KEYS)
     cfg = composed()
     assert set(cfg) == {"data", *GROUPS, *RUN_KEYS} and set(cfg.analysis) == set(ANALYSIS_KEYS)
+    assert set(composed(name="tune")) == set(TUNE_KEYS)
 
 
 @pytest.mark.parametrize(

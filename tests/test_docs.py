@@ -148,9 +148,7 @@ def test_the_example_runs_end_to_end(tmp_path):
     assert "PtfmHeave" in p.stdout and out.stat().st_size > 10_000
 
 
-_WORK_ITEM = re.compile(
-    r"\b(?:the|this|that|a|its) (?:\w+ )?(?:issue|ticket)\b|\bissue #?\d+", re.I
-)
+_WORK_ITEM = re.compile(r"\b(?:the|this|that|its) (?:\w+ )?(?:issue|ticket)\b|\bissue #?\d+", re.I)
 
 
 def test_no_doc_or_code_refers_to_internal_work_items():

@@ -235,6 +235,10 @@ def test_step0_iea15_floater_40hz(step0, step0_raw):
             "FAST (v7.02.00a-bjj, 28-Aug-2012)",
         ),
         (
+            "Predictions were generated using FAST.Farm, compiled at commit v3.5.0.",
+            "FAST.Farm (commit v3.5.0)",
+        ),
+        (
             "a header that names no program",
             "OpenFAST or FAST (the file header does not name the program)",
         ),

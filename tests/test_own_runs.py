@@ -217,6 +217,35 @@ def test_the_case_file_is_part_of_the_job_key(tmp_path):
     assert len(set(keys)) == 3
 
 
+def test_the_files_a_case_file_names_elsewhere_are_keyed_and_a_missing_one_is_no_crash(tmp_path):
+    from workbench.results.store import config_hash, data_fingerprint
+
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "run.outb").symlink_to(PCRUNCH / "Test1.outb")
+    (tmp_path / "cases.yaml").write_text("- {file: sub/run.outb, t0: 100, t1: 140, label: w1}\n")
+    science = {"data": {"source": "openfast", "dir": str(tmp_path)}}
+    names = [name for name, _ in data_fingerprint(science)]
+    assert names == ["case file cases.yaml", str(tmp_path / "sub" / "run.outb")]
+    before = config_hash(science)
+    (tmp_path / "sub" / "run.outb").unlink()
+    (tmp_path / "sub" / "run.outb").symlink_to(PCRUNCH / "Test2.outb")
+    assert config_hash(science) != before  # the run it names changed
+    missing = {"data": {**science["data"], "cases": "nope.yaml"}}
+    assert config_hash(missing) != before  # the job says the file is missing, on record
+
+
+def test_the_command_line_reads_a_case_file_beside_dlc_files_and_any_pattern(tmp_path):
+    from omegaconf import OmegaConf
+
+    from workbench.config import activate_catalogue
+
+    (tmp_path / "DLC1.outb").symlink_to(PCRUNCH / "Test1.outb")
+    (tmp_path / "cases.yaml").write_text("- {file: DLC1.outb, t0: 100, t1: 140, label: w1}\n")
+    data = {"source": "openfast", "dir": str(tmp_path), "pattern": "run.outb"}
+    activate_catalogue(OmegaConf.create(data))  # a pattern without {dlc}: no paper folder
+    assert not active_catalogue().is_paper and sample_ids() == ["w1"]
+
+
 def test_a_zero_segment_is_refused_not_read_as_the_default(tmp_path):
     from omegaconf import OmegaConf
 

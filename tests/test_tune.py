@@ -128,7 +128,10 @@ def test_export_has_the_trials_metrics_and_held_out_numbers(study, monkeypatch, 
     assert best != 0 and float(ds["objective_rmse"][best]) < float(ds["objective_rmse"][0])
     for text in ("defaults (paper)", "best trial", "held-out (2 samples)"):
         assert text in second.stdout, text
-    assert "run them: python -m workbench filter=tuned_s model=tuned_s\n" in second.stdout
+    # the tuned groups and the study's own overrides of the experiment (its 10 s segments)
+    assert "run them: python -m workbench filter=tuned_s model=tuned_s case.segment_s=10\n" in (
+        second.stdout
+    )
     overrides = (folder / "best_overrides.txt").read_text().split()
     assert overrides and all("=" in o for o in overrides)
     assert ds["overrides"].values[best] == " ".join(overrides)
@@ -306,4 +309,10 @@ def test_the_tuned_command_carries_the_searched_keys_the_tuned_configs_cannot():
     assert tuned_command("tuned_x", best) == (
         "filter=tuned_x model=tuned_x protocol.identify_on=truth "
         "experiment.q0_noise_correction=False"
+    )
+    given = ["data=openfast", "data.dir=/my runs", "study.name=x", "worker=1", "model.rank=4"]
+    given += ["hydra/launcher=joblib", "protocol.identify_on=estimate", "+filter.variants=[kf]"]
+    assert tuned_command("tuned_x", best, given) == (
+        "filter=tuned_x model=tuned_x data=openfast 'data.dir=/my runs' "
+        "protocol.identify_on=truth experiment.q0_noise_correction=False"
     )

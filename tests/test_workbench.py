@@ -289,6 +289,20 @@ def test_failed_jobs_are_recorded_not_missing(tmp_path, monkeypatch, capfd):
     assert ds.attrs["jobs_failed"] == 1
 
 
+@pytest.mark.parametrize("bad", ["+seriess=all", "job=figures"])
+def test_a_bad_top_level_setting_fails_every_job_of_a_sweep_on_record(
+    bad, tmp_path, monkeypatch, capfd
+):
+    """Refused inside each job: recorded as failed jobs (exit 2), not a sweep with no jobs."""
+    exp = tmp_path / "exp"
+    p = wb_here(["-m", bad, "model.rank=3,4", *TINY], exp, monkeypatch, capfd)
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    (sweep_dir,) = (exp / "sweeps" / "adhoc").iterdir()
+    ds = xr.load_dataset(sweep_dir / "results.nc")
+    assert list(ds["run_status"].values.ravel()) == ["failed", "failed"]
+    assert all(("seriess" in e or "job must be" in e) for e in ds["run_error"].values.ravel())
+
+
 def test_matrix_style_jobs_combine_along_sample(tmp_path, monkeypatch, capfd):
     exp = tmp_path / "exp"
     p = wb_here(["-m", "case.samples=S1,S5", "series=none", *TINY], exp, monkeypatch, capfd)

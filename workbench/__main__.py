@@ -140,11 +140,7 @@ def run(cfg: DictConfig) -> int:
     swept = swept_from_overrides(overrides) if multirun else {}
     save = _num(cfg, "save", bool)
 
-    check_run_keys(cfg)
     job = str(cfg.get("job", "estimate"))
-    if job not in ("estimate", "analysis"):
-        raise ConfigError(f"job must be 'estimate' or 'analysis', got {job!r}.")
-
     outcome = execute(
         lambda: _compute(cfg, job),
         science=science_of(cfg),
@@ -164,10 +160,16 @@ def run(cfg: DictConfig) -> int:
 
 
 def _compute(cfg: DictConfig, job: str):
-    """The job's result: the paper's analysis (``job=analysis``) or the estimation."""
+    """The job's result: the paper's analysis (``job=analysis``) or the estimation.
+
+    Bad settings raise here, inside the job, so that a multirun records them as failed jobs.
+    """
     from workbench.data import shared_records
     from workbench.estimate import estimate
 
+    check_run_keys(cfg)
+    if job not in ("estimate", "analysis"):
+        raise ConfigError(f"job must be 'estimate' or 'analysis', got {job!r}.")
     if job == "analysis":
         from workbench.analysis import AnalysisConfig, paper_analysis
 

@@ -88,7 +88,7 @@ def source_from_cfg(cfg: DictConfig):
         activate_catalogue(cfg)
         return OpenFASTSource(
             cfg.dir,
-            pattern=cfg.get("pattern", "{dlc}.outb"),
+            pattern=_pattern(cfg),
             channel_map=cmap or None,
             angular_rates=rates,
         )
@@ -109,22 +109,24 @@ def activate_catalogue(data: DictConfig) -> None:
         activate(None)
         return
     folder = Path(str(data.dir)).expanduser()
-    pattern = str(data.get("pattern") or "{dlc}.outb")
-    if not folder.is_dir() or (
-        data.get("cases") in (None, "") and cat.is_paper_folder(folder, pattern)
-    ):
-        activate(None)  # DLC1..DLC8: the paper's matrix (a missing folder fails at its read)
+    if not folder.is_dir():
+        activate(None)  # the paper's matrix: a missing folder fails at its read
         return
     warm, seg = data.get("warmup_s"), data.get("segment_s")
-    activate(
+    activate(  # the paper's matrix for DLC1..DLC8 and no case file (folder_catalogue)
         cat.folder_catalogue(
             str(data.dir),
             data.get("cases"),
-            warmup_s=cat.WARMUP_S if warm is None else float(warm),
-            segment_s=cat.SEGMENT_S if seg is None else float(seg),
-            pattern=pattern,
+            warmup_s=cat.WARMUP_S if warm is None else convert(warm, float, "data.warmup_s"),
+            segment_s=cat.SEGMENT_S if seg is None else convert(seg, float, "data.segment_s"),
+            pattern=_pattern(data),
         )
     )
+
+
+def _pattern(data: DictConfig) -> str:
+    """``data.pattern``, its default where it is empty."""
+    return str(data.get("pattern") or "{dlc}.outb")
 
 
 def sensors_from_cfg(cfg: DictConfig):

@@ -16,7 +16,9 @@ step: records are resampled to 40 Hz) becomes a :class:`~workbench.data.cases.Ca
   estimator reads before a segment (20 s by default) may reach into the warm-up.
 
 A folder whose OpenFAST files are all named like the paper's load cases (``DLC1`` ...
-``DLC8``) and that has no case file is the paper's matrix (its fixed 1385–1725 s windows).
+``DLC8``), or are the files ``data.pattern`` names for them (``run_{dlc}.outb``,
+``{dlc}/run.outb``), and that has no case file is the paper's matrix (its fixed 1385–1725 s
+windows).
 Every problem is one :class:`~workbench.errors.DataError` sentence naming the entry and the fix.
 """
 
@@ -29,7 +31,7 @@ from pathlib import Path
 
 from workbench.data.cases import Catalogue, RunCase, Sample, dlc_names_paper
 from workbench.data.schema import DT
-from workbench.errors import DataError, close_matches
+from workbench.errors import ConfigError, DataError, close_matches
 
 #: OpenFAST's start-up transient, excluded from zero-config segments (s)
 WARMUP_S = 60.0
@@ -51,12 +53,22 @@ def openfast_files(directory: Path) -> list[Path]:
 
 
 def is_paper_folder(directory: Path, pattern: str = "{dlc}.outb") -> bool:
-    """The folder holds the paper's matrix: files of its DLCs and no other OpenFAST file.
+    """Whether a folder holds the paper's matrix: files of its DLCs and no other OpenFAST file.
 
-    True when every OpenFAST file of the folder is named like one of the paper's DLCs (at
-    least one), or when ``pattern`` (``data.pattern``, e.g. ``run_{dlc}.outb`` or
-    ``{dlc}/run.outb``) finds the file of at least one DLC and the folder has no OpenFAST
-    file beside those it finds.
+    Parameters
+    ----------
+    directory : Path
+        The folder.
+    pattern : str
+        ``data.pattern``: the file of a DLC relative to the folder with ``{dlc}`` (e.g.
+        ``run_{dlc}.outb`` or ``{dlc}/run.outb``); one without ``{dlc}`` names no DLC.
+
+    Returns
+    -------
+    bool
+        True when every OpenFAST file of the folder is named like one of the paper's DLCs (at
+        least one), or when ``pattern`` finds the file of at least one DLC and the folder has
+        no OpenFAST file beside those it finds.
     """
     from workbench.data.openfast.record import dlc_file
 
@@ -64,7 +76,10 @@ def is_paper_folder(directory: Path, pattern: str = "{dlc}.outb") -> bool:
     names = {d.lower() for d in dlc_names_paper()}
     if files and all(p.stem.lower() in names for p in files):
         return True
-    found = {f.absolute() for d in dlc_names_paper() if (f := dlc_file(directory, pattern, d))}
+    try:
+        found = {f.absolute() for d in dlc_names_paper() if (f := dlc_file(directory, pattern, d))}
+    except ConfigError:  # no {dlc}: a name of your own runs' folder, not of the matrix
+        return False
     return bool(found) and all(p.absolute() in found for p in files)
 
 
@@ -181,6 +196,29 @@ def _span(p: Path) -> tuple[float, float]:
         t = read_openfast_channels(p).iloc[:, 0].to_numpy(dtype=float)
         _SPANS[key] = (round(float(t[0]), 6), round(float(t[-1]), 6))
     return _SPANS[key]
+
+
+def case_file_runs(path: Path, directory: Path) -> list[Path]:
+    """The run files a case file names (relative names are in ``directory``).
+
+    Parameters
+    ----------
+    path : Path
+        The case file.
+    directory : Path
+        The runs' folder.
+
+    Returns
+    -------
+    list of Path
+        One per entry with a ``file`` (none for a case file that cannot be read: reading the
+        catalogue says why).
+    """
+    try:
+        entries = _read_case_file(path)
+    except DataError:
+        return []
+    return [directory / str(e["file"]) for e in entries if "file" in e]
 
 
 def _read_case_file(path: Path) -> list[dict]:

@@ -352,8 +352,9 @@ def _read_jobs(records: list[tuple[Path, dict]]) -> tuple[list[Job], dict, list[
 def _groups(jobs: list[Job], oks: dict, dims: list[str]) -> dict[tuple, list[xr.Dataset]]:
     """The job datasets grouped by their non-sample settings (to concatenate along sample).
 
-    A failed job becomes NaN at its settings, shaped like the first ok job; one whose samples
-    are unknown (a damaged record) gets those of that job, written back into ``jobs``.
+    A failed job becomes NaN at its settings, shaped like the first ok job (with none ok, an
+    empty dataset at its settings); one whose samples are unknown (a damaged record) gets
+    those of that job, written back into ``jobs``.
     """
     groups: dict[tuple, list[xr.Dataset]] = {}
     template = next(iter(oks.values()), None)
@@ -368,8 +369,8 @@ def _groups(jobs: list[Job], oks: dict, dims: list[str]) -> dict[tuple, list[xr.
             t = template.isel({k: 0 for k in dims if k in template.dims}, drop=True)
             t = t.isel(sample=[0] * len(samples)).assign_coords(sample=samples)
             part = add_swept_dims(t.where(False), prov.get("swept", {}))
-        else:
-            continue
+        else:  # no job finished: the failed jobs' settings alone (their run_* variables)
+            part = add_swept_dims(xr.Dataset(), prov.get("swept", {}))
         groups.setdefault(key, []).append(part)
     return groups
 

@@ -24,7 +24,8 @@ import xarray as xr
 
 from workbench import __version__
 from workbench.data.cache import file_digest
-from workbench.data.catalogue import case_file
+from workbench.data.catalogue import case_file, case_file_runs
+from workbench.errors import DataError
 from workbench.fsio import link_atomic, write_json_atomic, write_netcdf_atomic
 from workbench.results.provenance import git_state, provenance_attrs
 
@@ -40,11 +41,11 @@ def experiments_dir() -> Path:
 def data_fingerprint(science: dict) -> list:
     """Content digests of the OpenFAST files a config reads (empty for the built-in source).
 
-    Every ``.out``/``.outb`` file of the data folder, and the case file that names the samples
-    of your own runs (``data.cases``, else ``cases.yaml|yml|csv`` in the folder), is keyed by its
-    content (:func:`workbench.data.cache.file_digest`, remembered per inode, size and
-    mtime_ns), so a file swapped for another of the same size written in the same second is
-    noticed.
+    Every ``.out``/``.outb`` file of the data folder, the case file that names the samples of
+    your own runs (``data.cases``, else ``cases.yaml|yml|csv`` in the folder) and the files it
+    names elsewhere (subfolders, absolute paths) are keyed by their content
+    (:func:`workbench.data.cache.file_digest`, remembered per inode, size and mtime_ns), so a
+    file swapped for another of the same size written in the same second is noticed.
     """
     data = science.get("data", {}) or {}
     if data.get("source") != "openfast" or not data.get("dir"):
@@ -59,10 +60,25 @@ def data_fingerprint(science: dict) -> list:
         for p in files
         if p.suffix.lower() in (".out", ".outb") and p.is_file()
     )
-    cases = case_file(folder, data.get("cases"))
-    if cases is not None:  # the samples' windows, labels and groups of your own runs
-        digests.append((f"case file {cases.name}", file_digest(cases)))
-    return digests
+    return digests + _case_file_digests(folder, data.get("cases"), {n for n, _ in digests})
+
+
+def _case_file_digests(folder: Path, given, have: set[str]) -> list:
+    """Digests of the case file of your own runs and of the files it names beyond ``have``."""
+    try:
+        cases = case_file(folder, given)
+    except DataError:  # the job itself says so, recorded as a failed job
+        return [("case file", f"missing: {given}")]
+    if cases is None:
+        return []
+    named = sorted(
+        {str(p) for p in case_file_runs(cases, folder) if p.is_file()}
+        - {str(folder / name) for name in have}
+    )
+    return [
+        (f"case file {cases.name}", file_digest(cases)),
+        *((name, file_digest(Path(name))) for name in named),
+    ]
 
 
 def config_hash(science: dict) -> str:

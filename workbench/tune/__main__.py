@@ -32,7 +32,7 @@ def _hydra_main(cfg: DictConfig) -> None:
 
     multirun = HydraConfig.get().mode == RunMode.MULTIRUN
     try:
-        summary = run_study(cfg)
+        summary = run_study(cfg, [str(o) for o in HydraConfig.get().overrides.task])
     except WorkbenchError as exc:
         if os.environ.get("WORKBENCH_DEBUG"):
             raise

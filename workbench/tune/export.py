@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import json
 import logging
+import shlex
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -304,8 +306,8 @@ def _tuned_header(name: str) -> str:
 TUNED_GROUPS = ("filter", "model")
 
 
-def tuned_command(label: str, best: dict[str, object]) -> str:
-    """The overrides that run the best trial: the tuned groups, and any searched key outside them.
+def tuned_command(label: str, best: dict[str, object], given: Sequence[str] = ()) -> str:
+    """The overrides that run the best trial as the study ran it.
 
     Parameters
     ----------
@@ -313,16 +315,29 @@ def tuned_command(label: str, best: dict[str, object]) -> str:
         The tuned configs' option name (``tuned_<study>``).
     best : dict
         The best trial's settings, config path to value.
+    given : sequence of str
+        The study's command-line overrides (``data=openfast``, ``data.dir=...``,
+        ``protocol=truth``, ...).
 
     Returns
     -------
     str
-        ``filter=<label> model=<label>``, then e.g. ``protocol.identify_on=truth`` for a searched
-        key of another group (the tuned configs cannot carry it).
+        ``filter=<label> model=<label>``, then the given overrides of the other groups (those
+        of filter, model, study and worker left out: the tuned configs hold the first two), then
+        the searched keys of other groups (e.g. ``protocol.identify_on=truth``), which the tuned
+        configs cannot carry; shell-quoted where needed.
     """
     rest = {k: v for k, v in best.items() if k.split(".", 1)[0] not in TUNED_GROUPS}
-    groups = " ".join(f"{g}={label}" for g in TUNED_GROUPS)
-    return f"{groups} {overrides_string(rest)}" if rest else groups
+    skip = (*TUNED_GROUPS, "study", "worker", "hydra")
+    kept = [o for o in given if _override_key(o).replace("/", ".").split(".")[0] not in skip]
+    kept = [shlex.quote(o) for o in kept if _override_key(o) not in rest]
+    groups = [f"{g}={label}" for g in TUNED_GROUPS]
+    return " ".join([*groups, *kept, *([overrides_string(rest)] if rest else [])])
+
+
+def _override_key(override: str) -> str:
+    """The key of a Hydra override (``+a.b=1``, ``~a.b``, ``a=x`` -> ``a.b``, ``a.b``, ``a``)."""
+    return override.lstrip("+~").split("=", 1)[0]
 
 
 def write_tuned(name: str, summary: dict, folder: Path, conf_out: Path, base) -> dict:
@@ -356,7 +371,9 @@ def write_tuned(name: str, summary: dict, folder: Path, conf_out: Path, base) ->
     # the study's history (long windows, threshold calibration) travels with the model
     hist = max(float(tuned.case.history_s), float(tuned.model.get("min_history_s", 0)))
     OmegaConf.update(tuned, "model.min_history_s", hist, merge=False)
-    summary["tuned_command"] = use = tuned_command(label, summary["best_settings"])
+    summary["tuned_command"] = use = tuned_command(
+        label, summary["best_settings"], summary.get("given_overrides", ())
+    )
     for group in TUNED_GROUPS:
         path = conf_out / group / f"{label}.yaml"
         text = (

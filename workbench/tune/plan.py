@@ -133,6 +133,9 @@ class Plan:
 _NOT_SCIENCE = ("study", "worker", "hydra", "save", "resume", "sweep_name", "series")
 
 
+#: The top-level keys of conf/tune.yaml: the data, the experiment groups, the study, the worker.
+TUNE_KEYS = ("data", *GROUPS, "study", "worker")
+
 #: The keys of the ``study`` group (conf/study/default.yaml).
 STUDY_KEYS = (
     "name",
@@ -172,7 +175,7 @@ def plan_study(cfg: DictConfig) -> Plan:
     """
     from workbench.data.cases import select_samples
 
-    check_keys(cfg, "", ("data", *GROUPS, "study", "worker"))
+    check_keys(cfg, "", TUNE_KEYS)
     check_keys(cfg.study, "study", STUDY_KEYS)
     activate_catalogue(cfg.data)  # your own runs' labels and groups resolve in train/test
     st = cfg.study

@@ -21,6 +21,7 @@ import logging
 import math
 import time
 import warnings
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -287,13 +288,16 @@ def optimize(study, plan: Plan) -> None:
     )
 
 
-def run_study(cfg: DictConfig) -> dict:
+def run_study(cfg: DictConfig, given: Sequence[str] = ()) -> dict:
     """Run (or continue) the configured study in this worker, then evaluate and export.
 
     Parameters
     ----------
     cfg : DictConfig
         The composed ``tune`` configuration.
+    given : sequence of str
+        The command line's overrides (Hydra's task overrides): the tuned command repeats the
+        ones that set the data and the experiment (:func:`~workbench.tune.export.tuned_command`).
 
     Returns
     -------
@@ -333,6 +337,7 @@ def run_study(cfg: DictConfig) -> dict:
         summary = held_out(
             study, plan.params, plan.base, plan.train, plan.test, plan.chunk, plan.names
         )
+        summary["given_overrides"] = list(given)
         paths = export(
             study,
             plan.params,

@@ -12,8 +12,8 @@ tasks_per_node: 1
 array_parallelism: 64
 partition: null
 account: null
-setup:  # BLAS stays at one thread per process whatever is set here (WORKBENCH_BLAS_THREADS,
-        # docs/performance.md); the second CPU serves the W-DMD's thread pool, which takes the
-        # cores Slurm allots (sched_getaffinity, at most four)
+setup:  # BLAS threads per process come from WORKBENCH_BLAS_THREADS (1: docs/performance.md;
+        # OMP_NUM_THREADS does not change them); the second CPU serves the W-DMD's thread
+        # pool, which takes the cores Slurm allots (sched_getaffinity, at most four)
   - export WORKBENCH_BLAS_THREADS=1
 submitit_folder: ${hydra.sweep.dir}/.submitit/%j

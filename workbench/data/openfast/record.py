@@ -304,8 +304,8 @@ def _record_attrs(
     return attrs
 
 
-_GENERATOR = re.compile(r"\b(?:using|by) ((?:Open)?FAST\b(?: \([^)]*\))?)")
-_COMMIT = re.compile(r"\bat commit (\S+?)[\s,;]")
+_GENERATOR = re.compile(r"\b(?:using|by) ((?:Open)?FAST(?:\.Farm)?\b(?: \([^)]*\))?)")
+_COMMIT = re.compile(r"\bat commit (\S+?)[.,;]?(?:\s|$)")
 
 
 def file_generator(description: str) -> str:
@@ -328,7 +328,7 @@ def file_generator(description: str) -> str:
     if found is None:
         return "OpenFAST or FAST (the file header does not name the program)"
     name = found.group(1)
-    commit = _COMMIT.search(description + " ")
+    commit = _COMMIT.search(description)
     if commit is not None and "NOTFOUND" not in commit.group(1).upper():
         name += f" (commit {commit.group(1)})"
     return name
